@@ -15,10 +15,10 @@ Sections:
 4. Peak memory (max RSS) of one full 250 km/h run in a child process.
    Hard target: below 1024 MiB.
 5. The same run co-simulated: ``scenarios/en50318_250kmh.ssd`` through the
-   FMUs (``fmus/``, built by ``make fmus``) and the master, once: its wall time
-   against the standalone median, and the master's iterations per step.
-   Target (issue #3): at most 1.5x the standalone run; reported, not yet
-   enforced while that issue is open.
+   FMUs (``fmus/``, built by ``make fmus``) and the master, in turns with the
+   standalone run (3 pairs): the median ratio of the whole runs (build or
+   initialization included on both sides), the time loops' ratio, and the
+   master's iterations per step. Hard target: whole-run ratio <= 1.5.
 
 The machine is shared and noisy, so every time is a median over repeats, and
 the comparisons are ratios of times measured in the same process. Everything
@@ -289,21 +289,57 @@ SCENARIO = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scena
 
 
 def measure_cosim():
+    """Standalone and co-simulated runs in turns (the machine's speed drifts), REPEATS pairs.
+
+    Both sides whole: the standalone from its parameters (model build, static contact,
+    time loop) and the co-simulation from the scenario (loading and instantiating the
+    FMUs, initialization, time loop), results kept in memory on both sides. A short
+    co-simulated run first loads the FMUs' numba caches, as warm_up() does for the
+    standalone kernels.
+    """
     import master
-    summary = master.simulate(SCENARIO)
-    return {"wall_s": summary.wall_time_s, "simulated_s": summary.end_time - summary.start_time,
-            "steps": summary.steps, "iterations_mean": summary.iterations_per_step_mean,
-            "iterations_max": summary.iterations_per_step_max, "rejected": summary.rejected_steps}
+    master.simulate(SCENARIO, stop_time=0.05)
+    pairs = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        standalone = simulate(catenary_defaults(), pantograph_parameters())
+        standalone_whole = time.perf_counter() - start
+        summary = master.simulate(SCENARIO)
+        pairs.append({"standalone_s": standalone_whole, "standalone_loop_s": standalone.wall_time_s,
+                      "cosim_s": summary.wall_time_s,
+                      "cosim_loop_s": summary.wall_time_s - summary.initialization_time_s,
+                      "steps": summary.steps, "standalone_steps": standalone.steps,
+                      "iterations_mean": summary.iterations_per_step_mean,
+                      "iterations_max": summary.iterations_per_step_max, "rejected": summary.rejected_steps})
+    return {
+        "pairs": pairs,
+        "ratio": statistics.median(p["cosim_s"] / p["standalone_s"] for p in pairs),
+        "loop_ratio": statistics.median(p["cosim_loop_s"] / p["standalone_loop_s"] for p in pairs),
+        "cosim_s": statistics.median(p["cosim_s"] for p in pairs),
+        "standalone_s": statistics.median(p["standalone_s"] for p in pairs),
+    }
 
 
-def print_cosim(cosim, run):
-    section(f"5. Co-simulated {SPEED_KMH:g} km/h run: FMUs through the master (one run)")
-    ratio = cosim["wall_s"] / run["wall_s"]
-    table([("wall time (incl. initialization)", f"{cosim['wall_s']:8.3f} s   for {cosim['simulated_s']:.3f} s simulated"),
-           ("against the standalone median", f"{ratio:8.2f}x   target <= {COSIM_TARGET_RATIO}: "
-                                             f"{'PASS' if ratio <= COSIM_TARGET_RATIO else 'FAIL'} (issue #3, not enforced)"),
-           ("iterations per step", f"{cosim['iterations_mean']:8.2f} mean, {cosim['iterations_max']} max, "
-                                   f"{cosim['rejected']} rejected steps")])
+def print_cosim(cosim):
+    section(f"5. Co-simulated {SPEED_KMH:g} km/h run: FMUs through the master, against the standalone run "
+            f"({REPEATS} pairs, in turns)")
+    pairs = cosim["pairs"]
+    first = pairs[0]
+    ratio = cosim["ratio"]
+    table([("standalone, whole run", f"{cosim['standalone_s']:8.3f} s   (runs: "
+                                     + ", ".join(f"{p['standalone_s']:.3f}" for p in pairs) + " s)"),
+           ("co-simulation, whole run", f"{cosim['cosim_s']:8.3f} s   (runs: "
+                                        + ", ".join(f"{p['cosim_s']:.3f}" for p in pairs) + " s; "
+                                        f"{first['steps']} steps, standalone {first['standalone_steps']})"),
+           ("ratio, whole runs", f"{ratio:8.2f}x   (pairs: " + ", ".join(f"{p['cosim_s'] / p['standalone_s']:.2f}"
+                                                                        for p in pairs)
+                                 + f")   target <= {COSIM_TARGET_RATIO}: "
+                                   f"{'PASS' if ratio <= COSIM_TARGET_RATIO else 'FAIL'}"),
+           ("ratio, time loops only", f"{cosim['loop_ratio']:8.2f}x   (per step: co-simulation "
+                                      f"{first['cosim_loop_s'] / first['steps'] * 1e6:.0f} us, standalone "
+                                      f"{first['standalone_loop_s'] / first['standalone_steps'] * 1e6:.0f} us)"),
+           ("iterations per step", f"{first['iterations_mean']:8.3f} mean, {first['iterations_max']} max, "
+                                   f"{first['rejected']} rejected steps")])
     return ratio
 
 
@@ -326,10 +362,11 @@ def main():
     peak_mib = measure_peak_memory()
     print_peak_memory(peak_mib)
 
-    cosim_ratio = print_cosim(measure_cosim(), run)
+    cosim_ratio = print_cosim(measure_cosim())
 
     rtf_ok = run["rtf"] <= RTF_TARGET
     peak_ok = peak_mib < PEAK_TARGET_MIB
+    cosim_ok = cosim_ratio <= COSIM_TARGET_RATIO
     comparisons_ok = agrees(solvers) and agrees(products)
     print(f"\nRTF {run['rtf']:.3f} (target {RTF_TARGET}: {'PASS' if rtf_ok else 'FAIL'}, "
           f"aim {RTF_AIM}: {'reached' if run['rtf'] <= RTF_AIM else 'not reached'}); "
@@ -337,10 +374,11 @@ def main():
           f"solve speed-up vs LAPACK {solvers['other_s'] / solvers['numba_s']:.2f}x; "
           f"M x speed-up vs CSR {products['other_s'] / products['numba_s']:.2f}x; "
           f"peak {peak_mib:.0f} MiB (target {PEAK_TARGET_MIB:.0f}: {'PASS' if peak_ok else 'FAIL'}); "
-          f"co-simulation {cosim_ratio:.2f}x standalone (target {COSIM_TARGET_RATIO}x, issue #3)"
+          f"co-simulation {cosim_ratio:.2f}x standalone (target {COSIM_TARGET_RATIO}x: "
+          f"{'PASS' if cosim_ok else 'FAIL'})"
           + ("" if comparisons_ok else "; comparison MISMATCH"))
     print(f"(benchmark took {time.perf_counter() - started:.0f} s)")
-    return 0 if rtf_ok and peak_ok and comparisons_ok else 1
+    return 0 if rtf_ok and peak_ok and cosim_ok and comparisons_ok else 1
 
 
 if __name__ == "__main__":

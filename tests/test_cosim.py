@@ -8,9 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from catenary_fmu.parameters import default_parameters as catenary_defaults
 from pantocat.cli import main
 from pantocat.cosim import run_scenario
 from pantocat.standalone import simulate
+from pantograph_fmu.parameters import default_parameters as pantograph_defaults
 
 from conftest import ROOT
 
@@ -26,17 +28,36 @@ def project_tree(built_fmus, tmp_path_factory):
     return tree
 
 
-def test_co_simulation_reproduces_the_strongly_coupled_solver(project_tree, tmp_path, catenary_params,
-                                                              pantograph_params):
-    report = run_scenario(project_tree / "scenarios" / "en50318_250kmh.ssd", tmp_path, stop_time=0.2, progress=False)
+@pytest.fixture(scope="module")
+def standalone_250():
+    return simulate(catenary_defaults(), pantograph_defaults().with_overrides({"run.speed_kmh": 250.0})).history
+
+
+def test_co_simulation_converges_to_the_strongly_coupled_solver(project_tree, tmp_path, standalone_250):
+    """Iterated to a tight tolerance, the co-simulation is the monolithic step's solution."""
+    report = run_scenario(project_tree / "scenarios" / "en50318_250kmh.ssd", tmp_path, stop_time=0.2, progress=False,
+                          settings={"absoluteTolerance": 1e-12, "relativeTolerance": 0})
     cosim = pd.read_csv(tmp_path / "results.csv")
-    standalone = simulate(catenary_params, pantograph_params.with_overrides({"run.speed_kmh": 250.0})).history
     n = len(cosim)
     assert n == 201 and report["complete"]
-    # Iterated to tolerance, the co-simulation converges to the monolithic step's solution.
-    assert np.allclose(cosim["Catenary.contact_force_N"], standalone["contact_force_N"][:n], rtol=1e-6, atol=1e-6)
-    assert np.allclose(cosim["Pantograph.head_height_m"], standalone["head_height_m"][:n], rtol=1e-8, atol=1e-10)
+    assert np.allclose(cosim["Catenary.contact_force_N"], standalone_250["contact_force_N"][:n], rtol=0, atol=1e-6)
+    assert np.allclose(cosim["Pantograph.head_height_m"], standalone_250["head_height_m"][:n], rtol=0, atol=1e-10)
     assert report["iterations_per_step"]["max"] <= 5
+
+
+def test_scenario_tolerance_bounds_the_coupling_error(project_tree, tmp_path, standalone_250):
+    """The scenario's absoluteTolerance (1e-6 m on the head height) with the quadratic predictor:
+    most steps converge in one iteration, and the contact force stays within a few times what a
+    head error of atol means through the penalty contact, k_c * atol = 0.05 N (each step's error
+    carries over into the next; it does not grow)."""
+    report = run_scenario(project_tree / "scenarios" / "en50318_250kmh.ssd", tmp_path, stop_time=0.5, progress=False)
+    cosim = pd.read_csv(tmp_path / "results.csv")
+    n = len(cosim)
+    error = np.abs(cosim["Catenary.contact_force_N"] - standalone_250["contact_force_N"][:n]).to_numpy()
+    assert error.max() <= 4 * 50e3 * 1e-6
+    assert error[n // 2:].max() <= 2 * error[:n // 2].max()
+    assert error.max() > 1e-3  # (not the tight run above: the tolerance is felt)
+    assert report["iterations_per_step"]["mean"] < 1.3
 
 
 def test_run_writes_results_as_it_goes_and_a_summary(project_tree, tmp_path, capsys):
@@ -61,6 +82,34 @@ def test_a_slave_failing_mid_run_keeps_what_was_computed(project_tree, tmp_path,
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert not summary["complete"] and len(rows) > 100
     assert rows["time"].iloc[-1] == pytest.approx(summary["end_time"])
+
+
+def test_a_step_the_catenary_cannot_settle_is_discarded_and_retried_smaller(project_tree, tmp_path, capsys):
+    """With one active-set iteration allowed, the catenary's steps cannot settle: each answers
+    fmi2Discard with the reason, the master rolls back and halves the step down to the minimum,
+    then stops with a message naming the component, the time and why."""
+    code = main(["run", str(project_tree / "scenarios" / "en50318_250kmh.ssd"), "--stop-time", "0.1",
+                 "--set", "Catenary.solver.max_active_set_iterations=1", "--out", str(tmp_path), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code != 0
+    assert "minimum step size 0.000125" in err and "fmi2Discard" in err
+    assert "active set did not settle within 1 iteration(s)" in err
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert not summary["complete"] and summary["rejected_steps"] == 4  # 1 ms, 0.5, 0.25, 0.125 ms
+
+
+def test_master_settings_from_the_command_line(project_tree, tmp_path, capsys):
+    scenario = str(project_tree / "scenarios" / "en50318_250kmh.ssd")
+    code = main(["run", scenario, "--stop-time", "0.02", "--setting", "absoluteTolerance=1e-12",
+                 "--setting", "extrapolation=0", "--out", str(tmp_path / "tight"), "--no-progress"])
+    assert code == 0
+    tight = json.loads((tmp_path / "tight" / "summary.json").read_text())
+    assert tight["iterations_per_step"]["mean"] > 1.5  # no predictor, tight tolerance: more iterations
+    assert main(["run", scenario, "--setting", "absoluteTolerance=-1", "--out", str(tmp_path / "bad"),
+                 "--no-progress"]) == 2
+    assert "absoluteTolerance" in capsys.readouterr().err
+    assert main(["run", scenario, "--setting", "nonsense=1", "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
+    assert "nonsense" in capsys.readouterr().err
 
 
 def test_missing_fmu_is_named(project_tree, tmp_path, capsys):

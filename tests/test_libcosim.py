@@ -1,16 +1,31 @@
 """Our scenario and FMUs in a third-party importer: OSP's libcosim (libcosimpy) reads the .ssd and runs it.
 
-libcosim steps Jacobi-style without iteration and has no solver for the
-algebraic loop at initialization, so it starts the pantograph without contact
-force (head 2.4 m above its working height) and the first second is a violent
-transient; the comparison of its contact force with ours is therefore not made
-here (see the issue notes). What is tested is that a third-party tool loads
-the SSD, resolves the FMUs by their relative paths, applies the parameter
-binding and steps our FMUs for 1 s.
+libcosim steps fixed-step Jacobi without iteration and does not solve the
+algebraic loop at initialization: it sets the pantograph's contact-force input
+from the catenary's output for a head that is not placed yet (0 N), and the
+pantograph would start 2.4 m above the wire. The pantograph FMU therefore has
+``initial.use_contact_force_input``: set false through libcosim's initial
+values, the pantograph starts at rest under ``initial.contact_force_N`` and the
+catenary in static contact with it, whatever the importer's initialization.
+
+Two comparisons over the same second of the 300 km/h scenario:
+
+- our master with ``algorithm="jacobi"`` does what libcosim does: the same
+  contact force to 1e-6 N (the last digits differ because libcosim counts time
+  in integer nanoseconds);
+- our iterated master (the scenario's settings) against libcosim's Jacobi:
+  Jacobi without iteration lags the coupling by one step (the catenary sees
+  the head of the step before), which pumps energy into the contact, so the
+  tolerances are those of an explicit coupling at 1 ms: mean within 1 %,
+  standard deviation within 12 % (libcosim's is larger), and the EN 50318
+  20 Hz low-passed forces within 15 % of their standard deviation (RMS).
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pandas as pd
 import pytest
 
 libcosim = pytest.importorskip("libcosimpy.CosimExecution")
@@ -18,9 +33,15 @@ from libcosimpy.CosimEnums import CosimVariableType  # noqa: E402
 from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
 from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 
+from pantocat.cosim import run_scenario  # noqa: E402
+from pantocat.en50318 import lowpass  # noqa: E402
 from test_cosim import project_tree  # noqa: E402,F401  (the fixture)
 
 NS = 1_000_000_000
+STEP_S = 1e-3
+DURATION_S = 1.0
+TRANSIENT_S = 0.2  # the first steps differ most (the start is static, the run is not)
+OVERRIDES = {"Pantograph.initial.use_contact_force_input": False}
 
 
 def variables(execution, slave):
@@ -28,21 +49,56 @@ def variables(execution, slave):
             for v in execution.slave_variables(slave)}
 
 
-def test_libcosim_runs_the_scenario_with_our_fmus_for_one_second(project_tree):  # noqa: F811
-    execution = CosimExecution.from_ssp_file(str(project_tree / "scenarios" / "en50318_300kmh.ssd"),
-                                             step_size=NS // 1000)
+@pytest.fixture(scope="module")
+def libcosim_run(project_tree):  # noqa: F811
+    scenario = project_tree / "scenarios" / "en50318_300kmh.ssd"
+    execution = CosimExecution.from_ssp_file(str(scenario), step_size=int(STEP_S * NS))
     catenary = execution.slave_index_from_instance_name("Catenary")
     pantograph = execution.slave_index_from_instance_name("Pantograph")
     force_ref = variables(execution, catenary)["contact_force_N"]
     pan = variables(execution, pantograph)
+    assert execution.boolean_initial_value(pantograph, pan["initial.use_contact_force_input"], False)
     series = CosimObserver.create_time_series()
     last = CosimObserver.create_last_value()
     execution.add_observer(series)
     execution.add_observer(last)
     series.start_time_series(catenary, value_reference=force_ref, variable_type=CosimVariableType.REAL)
-    assert execution.simulate_until(target_time=NS)
-    *_, forces = series.time_series_real_samples(catenary, force_ref, from_step=0, sample_count=1001)
+    assert execution.simulate_until(target_time=int(DURATION_S * NS))
+    samples = int(round(DURATION_S / STEP_S)) + 1
+    *_, forces = series.time_series_real_samples(catenary, force_ref, from_step=0, sample_count=samples)
     speed, position = last.last_real_values(pantograph, [pan["speed_m_per_s"], pan["pantograph_position_m"]])
-    assert speed == pytest.approx(300 / 3.6)                    # the SSD's binding reached the FMU
-    assert position == pytest.approx(300 / 3.6 * 1.0, rel=2e-3)  # and the pantograph moved for 1 s
-    assert len(forces) >= 999 and np.all(np.isfinite(forces)) and np.all(np.asarray(forces) >= 0)
+    return {"scenario": scenario, "force": np.asarray(forces), "speed": speed, "position": position}
+
+
+def ours(scenario: Path, out: Path, **settings) -> np.ndarray:
+    run_scenario(scenario, out, OVERRIDES, stop_time=DURATION_S, progress=False, settings=settings or None)
+    return pd.read_csv(out / "results.csv")["Catenary.contact_force_N"].to_numpy()
+
+
+def test_libcosim_reads_the_scenario_and_runs_our_fmus(libcosim_run):
+    assert libcosim_run["speed"] == pytest.approx(300 / 3.6)                    # the SSD's binding reached the FMU
+    assert libcosim_run["position"] == pytest.approx(300 / 3.6 * DURATION_S, rel=1e-9)  # and it moved for 1 s
+    forces = libcosim_run["force"]
+    assert forces.size >= 1000 and np.all(np.isfinite(forces))  # t = 0, 1 ms, ... (the observer may stop short of 1 s)
+    assert forces[0] == pytest.approx(116.6, abs=0.1)  # a static start, not the 2.4 m drop of the unset input
+    assert 80.0 < forces.mean() < 150.0
+
+
+def test_our_jacobi_master_reproduces_libcosim(libcosim_run, tmp_path):
+    jacobi = ours(libcosim_run["scenario"], tmp_path, algorithm="jacobi")
+    theirs = libcosim_run["force"]
+    assert jacobi.size == 1001 and theirs.size >= 1000
+    assert np.abs(jacobi[:theirs.size] - theirs).max() < 1e-6
+
+
+def test_libcosim_jacobi_agrees_with_our_iterated_coupling_within_explicit_coupling_error(libcosim_run, tmp_path):
+    theirs = libcosim_run["force"]
+    iterated = ours(libcosim_run["scenario"], tmp_path)[:theirs.size]
+    window = slice(int(TRANSIENT_S / STEP_S), theirs.size)
+    a, b = theirs[window], iterated[window]
+    assert a.mean() == pytest.approx(b.mean(), rel=0.01)
+    assert b.std() < a.std() < 1.12 * b.std()
+    filtered_a, filtered_b = lowpass(theirs, STEP_S)[window], lowpass(iterated, STEP_S)[window]
+    assert np.sqrt(np.mean((filtered_a - filtered_b) ** 2)) < 0.15 * filtered_b.std()
+    # and they are not the same run: the lag of the explicit coupling is visible
+    assert np.abs(a - b).max() > 1.0

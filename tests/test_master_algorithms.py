@@ -112,6 +112,49 @@ def observed_orders(scenario, steps, **settings):
 STEPS = (0.02, 0.01, 0.005)
 
 
+def test_extrapolated_first_iterate_saves_iterations_and_keeps_the_answer(oscillator):
+    """Order B, A tears A's position (B.x_in), which is smooth: a cubic through the last accepted
+    values starts the iteration so close to its end that one iteration meets a 1e-6 tolerance,
+    where the last value needs more; both stay as close to the monolithic solution."""
+    h = 0.01
+    loose = dict(absolute_tolerance=1e-6, relative_tolerance=0.0)
+    plain, t, x1, _ = run(oscillator, algorithm="iterated", step_size=h, order="B A", **loose)
+    cubic, _t, x1_3, _ = run(oscillator, algorithm="iterated", step_size=h, order="B A", extrapolation=3, **loose)
+    ref = monolithic_trapezoidal(h, len(t) - 1)
+    assert cubic.iterations_per_step_mean < 1.2 < 2.0 <= plain.iterations_per_step_mean
+    assert np.max(np.abs(x1 - ref[:, 0])) < 1e-5 and np.max(np.abs(x1_3 - ref[:, 0])) < 1e-5
+    # iterated to a tight tolerance, the predictor changes nothing but the iteration count
+    _s, _t, tight, _ = run(oscillator, algorithm="iterated", step_size=h, order="B A", extrapolation=3, **TIGHT)
+    assert np.max(np.abs(tight - ref[:, 0])) < 1e-9
+
+
+def test_extrapolation_degree_is_checked(oscillator):
+    with pytest.raises(SettingsError, match="extrapolation"):
+        master.simulate(oscillator, settings={"extrapolation": 4})
+
+
+def test_recording_costs_no_fmi_call_of_its_own(oscillator, monkeypatch):
+    """Every variable of both FMUs recorded, parameters included: one fmi2GetReal per FMU and
+    iteration (the coupling's read, which also fetches what the row records), fixed
+    parameters read once."""
+    from master import fmi2
+
+    calls = []
+    real_call = fmi2.Slave._call
+
+    def counting(self, function, method, *args):
+        calls.append((self.name, function))
+        return real_call(self, function, method, *args)
+
+    monkeypatch.setattr(fmi2.Slave, "_call", counting)
+    summary = master.simulate(oscillator, settings={"algorithm": "iterated", "outputs": ("A.*", "B.*")})
+    gets = [c for c in calls if c[1].startswith("fmi2Get") and c[1] != "fmi2GetFMUstate"]
+    columns = summary.results.columns
+    assert "A.m" in columns and "B.kc" in columns and "A.x" in columns
+    assert len(gets) <= 2 * summary.iterations + 20  # + initialization and the first row
+    assert summary.results.column("A.m") == [1.0] * (summary.steps + 1)
+
+
 @pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 def test_non_iterative_coupling_is_first_order(oscillator, algorithm):
     orders, errors = observed_orders(oscillator, STEPS, algorithm=algorithm)
@@ -334,3 +377,11 @@ def test_iterated_needs_fmu_state(tmp_path):
     with pytest.raises(SettingsError, match="component 'A'.*canGetAndSetFMUstate"):
         master.simulate(path, settings={"algorithm": "iterated"})
     assert master.simulate(path).complete  # Jacobi without rollback is fine
+
+
+def test_docstring_examples():
+    import doctest
+
+    from master import algorithms
+    failures, tried = doctest.testmod(algorithms)
+    assert tried > 0 and failures == 0

@@ -21,4 +21,5 @@ def build(p) -> CatenaryDynamics:
     structure = build_structure(p)
     shape = shape_from_parameters(structure, p)
     scheme = GeneralizedAlpha.named(p["solver.integrator"], p["solver.time_step_s"], p["solver.hht_alpha"])
-    return CatenaryDynamics(structure, shape, scheme, p["contact.penalty_stiffness_N_per_m"])
+    return CatenaryDynamics(structure, shape, scheme, p["contact.penalty_stiffness_N_per_m"],
+                            p["solver.max_active_set_iterations"])

@@ -86,9 +86,10 @@ class _ContactElement:
 
 class CatenaryDynamics:
     def __init__(self, structure: Structure, shape: StaticShape, scheme: GeneralizedAlpha,
-                 contact_stiffness: float):
+                 contact_stiffness: float, max_active_set_iterations: int = 100):
         self.structure, self.shape, self.scheme = structure, shape, scheme
         self.contact_stiffness = contact_stiffness
+        self.max_active_set_iterations = int(max_active_set_iterations)
         self.load = shape.constant_load(structure)
         self._damping = structure.damping()
         c_m, c_c, c_k = scheme.effective_coefficients()
@@ -110,6 +111,7 @@ class CatenaryDynamics:
         self._node_columns: OrderedDict[int, np.ndarray] = OrderedDict()
         self._element: _ContactElement | None = None
         self._element_index = -1
+        self._last_prediction = None
         self.n_solves = 0
 
     # -- matrix products -------------------------------------------------------------------
@@ -185,14 +187,15 @@ class CatenaryDynamics:
     # -- one step --------------------------------------------------------------------------
     def step(self, state: State, x_contact: float, head_free: float, head_compliance: float = 0.0
              ) -> tuple[State, ContactResult]:
-        """Advance ``state`` by one time step with the pantograph at ``x_contact`` at the step end."""
+        """Advance ``state`` by one time step with the pantograph at ``x_contact`` at the step end.
+
+        Stepping the same ``state`` again (a co-simulation master iterating at frozen
+        time restores it and retries with another head position) reuses its linear
+        prediction: only the contact and dropper resolution is redone, with the same
+        result as a full step.
+        """
         s, st = self.scheme, self.structure
-        d_pred, v_pred, work, rhs = self._work
-        load_old = self._nonlinear_force(state) + self.load if s.alpha_f else self.load
-        kernels.predict_rhs(state.displacement, state.velocity, state.acceleration, self.load, load_old,
-                            self._coefficients, *self._matrices, d_pred, v_pred, work, rhs)
-        d0 = solve(self.factor, rhs)
-        self.n_solves += 1
+        d0, d_pred, v_pred = self._prediction(state)
 
         element, shape = self._contact_element(x_contact)
         nd = st.dropper_top.size
@@ -205,10 +208,13 @@ class CatenaryDynamics:
                                   st.dropper_stiffness, self._dropper_columns, self._dropper_coupling,
                                   st.droppers_linear, element.dofs, element.columns, element.dropper_coupling,
                                   element.self_block, shape, head_free, head_compliance, self.contact_stiffness,
-                                  self.force_weight, state.contact_force > 0.0, slack, ns, correction, result)
+                                  self.force_weight, state.contact_force > 0.0, self.max_active_set_iterations,
+                                  slack, ns, correction, result)
         force, wire, head, iterations = result
         if iterations < 0:
-            raise ContactSolveError(f"dropper/contact active set did not settle at t = {state.time + s.h:.4f} s")
+            raise ContactSolveError(f"dropper/contact active set did not settle within "
+                                    f"{self.max_active_set_iterations} iteration(s) in the step to "
+                                    f"t = {state.time + s.h:.6g} s (h = {s.h:g} s)")
         d1, v1, a1 = d0, np.empty_like(d0), np.empty_like(d0)
         kernels.correct(d1, d_pred, v_pred, s.beta, s.gamma, s.h, v1, a1)
         new_state = State(time=state.time + s.h, displacement=d1, velocity=v1, acceleration=a1,
@@ -219,6 +225,28 @@ class CatenaryDynamics:
         return new_state, ContactResult(force_N=force, wire_height_m=wire, uplift_m=wire - shape @ element.static_heights,
                                         lateral_position_m=float(lateral), head_height_m=head,
                                         iterations=int(iterations))
+
+    def _prediction(self, state: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """d₀ (the step end with every dropper linear and no contact; a new array), d̃ and ṽ.
+
+        The last state's prediction is kept, recognised by the identity of its arrays
+        (never written to, see :class:`State`) and the equality of its scalars; d̃ and ṽ
+        stay in the work buffers, which only the next new prediction overwrites.
+        """
+        key = (state.displacement, state.velocity, state.acceleration, state.slack, state.slack_correction)
+        scalars = (state.time, state.contact_force, state.contact_position)
+        d_pred, v_pred, work, rhs = self._work
+        cached = self._last_prediction
+        if cached is not None and cached[1] == scalars and all(a is b for a, b in zip(cached[0], key)):
+            return cached[2].copy(), d_pred, v_pred
+        s = self.scheme
+        load_old = self._nonlinear_force(state) + self.load if s.alpha_f else self.load
+        kernels.predict_rhs(state.displacement, state.velocity, state.acceleration, self.load, load_old,
+                            self._coefficients, *self._matrices, d_pred, v_pred, work, rhs)
+        d0 = solve(self.factor, rhs)
+        self.n_solves += 1
+        self._last_prediction = (key, scalars, d0.copy())
+        return d0, d_pred, v_pred
 
     def _nonlinear_force(self, state: State) -> np.ndarray:
         """Slack-dropper corrections and contact force acting at the start of the step."""

@@ -81,9 +81,6 @@ def correct(d1, d_pred, v_pred, beta, gamma, h, v1, a1):  # pragma: no cover - c
         v1[i] = v_pred[i] + gamma * h * a1[i]
 
 
-MAX_ACTIVE_SET_ITERATIONS = 100
-
-
 @njit(cache=True, boundscheck=False)
 def _reduced_solve(slack, ns, touching, tension0, contact_coupling, dropper_coupling, wire_compliance,
                    wire0, head_free, head_compliance, w, kd, kc, correction):  # pragma: no cover - compiled
@@ -116,7 +113,8 @@ def _reduced_solve(slack, ns, touching, tension0, contact_coupling, dropper_coup
 @njit(cache=True, boundscheck=False)
 def contact_step(d0, top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
                  element_dofs, element_columns, element_dropper_coupling, element_self_block, shape,
-                 head_free, head_compliance, kc, w, was_touching, slack, ns, correction, result):  # pragma: no cover
+                 head_free, head_compliance, kc, w, was_touching, max_iterations, slack, ns, correction,
+                 result):  # pragma: no cover
     """Resolve slack droppers and contact within the step and add their response to d₀ (in place).
 
     ``slack[:ns]`` holds the slack droppers at the step start on entry and at its end on exit;
@@ -141,7 +139,7 @@ def contact_step(d0, top, bottom, preload, kd, dropper_columns, dropper_coupling
     tension = np.empty(nd)
     new_slack = np.empty(nd, np.int64)
     force, wire, head, iterations = 0.0, wire0, head_free, -1
-    for iteration in range(1, MAX_ACTIVE_SET_ITERATIONS + 1):
+    for iteration in range(1, max_iterations + 1):
         force = _reduced_solve(slack, ns, touching, tension0, contact_coupling, dropper_coupling, wire_compliance,
                                wire0, head_free, head_compliance, w, kd, kc, correction)
         # A slack dropper's linear tension is minus its correction, so one test covers both

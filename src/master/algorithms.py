@@ -20,7 +20,9 @@ back, raises :class:`~master.errors.FMUError`.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
+from operator import mul
 from typing import Any, Sequence
 
 from .errors import FMUError
@@ -44,7 +46,9 @@ class Link:
 class Coupling:
     """The exchange of coupling variables for a set of links.
 
-    ``values[i]`` is what was last written to the input of ``links[i]``.
+    ``values[i]`` is what was last written to the input of ``links[i]``. A target
+    whose inputs would not change is not written again, unless :meth:`invalidate`
+    said that its inputs may differ from ``values`` (after ``fmi2SetFMUstate``).
     """
 
     def __init__(self, slaves: Sequence[Slave], links: Sequence[Link]):
@@ -74,10 +78,33 @@ class Coupling:
                        for t, (_r, idx) in self._targets.items()}
         self._transform = [link.type == "Real" and (link.factor != 1.0 or link.offset != 0.0)
                            for link in self.links]
+        self._unknown = set(self._targets)  # targets whose inputs may differ from ``values``
 
-    def read(self, sources: Sequence[int] | None = None) -> list:
-        """Candidate input values from the sources' current outputs (others: last written)."""
-        out = list(self.values)
+    def refs_including(self, slave: int, names: Sequence[str]):
+        """Refs of ``slave`` that hold ``names``: for a source, its coupling refs extended by
+        them, so that one fmi2Get call serves both the coupling and whoever asked."""
+        if slave not in self._sources:
+            return self.slaves[slave].refs(names)
+        refs, pairs = self._sources[slave]
+        missing = [n for n in names if n not in refs.names]
+        if missing:
+            refs = self.slaves[slave].refs(refs.names + missing)
+            self._sources[slave] = (refs, pairs)
+        return refs
+
+    def accept(self, values: Sequence) -> None:
+        """Take ``values`` as the coupling values without setting them yet: they reach the
+        FMUs with the next write (the inputs of the next step), which then sets them."""
+        current = self.values
+        for t, (_refs, idx) in self._targets.items():
+            if [values[i] for i in idx] != [current[i] for i in idx]:
+                self._unknown.add(t)
+        self.values = list(values)
+
+    def read(self, sources: Sequence[int] | None = None, others: Sequence | None = None) -> list:
+        """Candidate input values from the current outputs of ``sources`` (all); the other
+        links take ``others`` (default: the values last written)."""
+        out = list(self.values if others is None else others)
         for s in (self._sources if sources is None else sources):
             refs, pairs = self._sources[s]
             current = self.slaves[s].getValues(refs)
@@ -91,14 +118,23 @@ class Coupling:
 
     def write(self, values: Sequence, targets: Sequence[int] | None = None) -> None:
         """Set the inputs of ``targets`` (all) to ``values`` (indexed like ``links``)."""
-        for t in (self._targets if targets is None else targets):
-            if t not in self._targets:
+        current, by_target = self.values, self._targets
+        for t in (by_target if targets is None else targets):
+            entry = by_target.get(t)
+            if entry is None:
                 continue
-            refs, idx = self._targets[t]
+            refs, idx = entry
             chosen = [values[i] for i in idx]
+            if t not in self._unknown and chosen == [current[i] for i in idx]:
+                continue
             self.slaves[t].setValues(refs, chosen)
+            self._unknown.discard(t)
             for i, v in zip(idx, chosen):
-                self.values[i] = v
+                current[i] = v
+
+    def invalidate(self) -> None:
+        """The FMUs' inputs may no longer be ``values`` (a state was restored): write all next time."""
+        self._unknown = set(self._targets)
 
     def write_constants(self) -> None:
         """Set the inputs fed by constants (bound system connectors)."""
@@ -122,6 +158,26 @@ class Coupling:
         if changed:
             self.write(values, [target])
         return changed
+
+
+def lagrange_weights(times: Sequence[float], target: float) -> list[float]:
+    """Weights w_j with p(target) = Σ w_j p(times[j]) for every polynomial p of degree < len(times).
+
+    >>> w = lagrange_weights([0.0, 0.001, 0.0025, 0.004], 0.005)   # uneven steps
+    >>> cubic = lambda t: 2 - 3 * t + 40 * t ** 2 + 7e3 * t ** 3
+    >>> abs(sum(wj * cubic(tj) for wj, tj in zip(w, [0.0, 0.001, 0.0025, 0.004])) - cubic(0.005)) < 1e-12
+    True
+    >>> [round(x, 12) for x in lagrange_weights([1.0, 2.0, 3.0], 4.0)]   # even steps: 1, -3, 3
+    [1.0, -3.0, 3.0]
+    """
+    weights = []
+    for j, tj in enumerate(times):
+        w = 1.0
+        for m, tm in enumerate(times):
+            if m != j:
+                w *= (target - tm) / (tj - tm)
+        weights.append(w)
+    return weights
 
 
 class Rejected(Exception):
@@ -182,6 +238,7 @@ class Algorithm:
         """Set every FMU back to ``states``; with ``inputs``, also the coupling inputs."""
         for slave, state in zip(self.slaves, states):
             slave.setFMUstate(state, time=t)
+        self.coupling.invalidate()
         if inputs is not None:
             self.coupling.write(inputs)
 
@@ -232,11 +289,16 @@ class Iterated(Algorithm):
     ``sweep="gauss-seidel"`` the FMUs step in ``order`` and an input fed by an FMU that
     already stepped in this iteration takes its fresh value (its residual is then 0):
     only the *torn* inputs (fed by the FMU itself or by one later in the order) carry
-    the iteration. u_1: the values of the last exchange.
+    the iteration. u_1: the values of the last exchange, except that with
+    ``extrapolation`` = p > 0 the iterated Real inputs (torn, or all for the Jacobi
+    sweep) start from the polynomial of degree p through their accepted values at
+    the last p + 1 communication points, evaluated at t + h: a smooth input then
+    needs fewer iterations, often one.
 
     Converged when, for every checked input i, |r_k,i| <= atol + rtol·|ũ_k,i| (other
     types: equality): the step is accepted with the states computed from u_k, and ũ_k
-    is set as the inputs. Otherwise, on the relaxed inputs (checked, Real, and torn for
+    become the coupling values (set as inputs with the next step's inputs).
+    Otherwise, on the relaxed inputs (checked, Real, and torn for
     the Gauss–Seidel sweep) u_{k+1} = u_k + ω_k r_k, the others take ũ_k; constant
     ω_k = relaxation_factor, or Aitken's Δ² in vector form (Irons–Tuck, Küttler & Wall 2008)
     ω_k = −ω_{k−1} · r_{k−1}·(r_k − r_{k−1}) / |r_k − r_{k−1}|², ω_1 = relaxation_factor.
@@ -257,6 +319,10 @@ class Iterated(Algorithm):
                 if link.source is not None and position[link.source] >= position[link.target]}
         self.relaxed = [i for i in self.checked if links[i].type == "Real"
                         and (i in torn or not self.gauss_seidel)]
+        self.extrapolated = [i for i, link in enumerate(links) if link.type == "Real"
+                             and link.source is not None and (i in torn or not self.gauss_seidel)]
+        # (time, values of the extrapolated inputs) at the last accepted communication points
+        self.history: deque[tuple[float, list[float]]] = deque(maxlen=settings.extrapolation + 1)
         # per slave, for the Gauss–Seidel sweep: the sources stepped before it, its fresh links
         self._fresh_sources = {}
         self._fresh_links = {}
@@ -265,6 +331,10 @@ class Iterated(Algorithm):
                    and link.source is not None and i not in torn]
             self._fresh_links[slave] = idx
             self._fresh_sources[slave] = sorted({links[i].source for i in idx})
+        # what to read after a sweep: every source (Jacobi sweep), or those of the torn inputs
+        # (the fresh ones were read after their source stepped, and nothing has stepped since)
+        self._sources_after_sweep = (sorted({links[i].source for i in torn}) if self.gauss_seidel
+                                     else None)
         self.aitken = settings.relaxation == "aitken"
 
     def sweep(self, t, h, u) -> list:
@@ -284,11 +354,27 @@ class Iterated(Algorithm):
             self.slaves[slave].doStep(t, h, self.no_set_prior)
         return used
 
+    def extrapolate(self, u: list, t: float, target: float) -> None:
+        """Set the extrapolated entries of ``u`` (the inputs at ``t``) to their Lagrange
+        extrapolation at ``target`` through the accepted values at the points in ``history``."""
+        history = self.history
+        if not history or history[-1][0] != t:  # the first step, or the run was not stepped from here
+            history.clear()
+            history.append((t, [u[i] for i in self.extrapolated]))
+        if len(history) == 1:
+            return
+        weights = lagrange_weights([point for point, _ in history], target)
+        columns = zip(*(values for _, values in history))
+        for i, column in zip(self.extrapolated, columns):
+            u[i] = sum(map(mul, weights, column))
+
     def attempt(self, t, h, states):
         s = self.settings
         atol, rtol = s.absolute_tolerance, s.relative_tolerance
         links = self.coupling.links
         u = list(self.coupling.values)
+        if s.extrapolation and self.extrapolated:
+            self.extrapolate(u, t, t + h)
         omega = s.relaxation_factor
         r_prev = None
         worst = (0.0, None, 0.0, 0.0)
@@ -296,7 +382,7 @@ class Iterated(Algorithm):
             if k > 1:
                 self.restore(states, t)
             u = self.sweep(t, h, u)
-            y = self.coupling.read()
+            y = self.coupling.read(self._sources_after_sweep, u)
             converged = True
             worst = (0.0, None, 0.0, 0.0)
             for i in self.checked:
@@ -313,7 +399,9 @@ class Iterated(Algorithm):
                     if worst[1] is None:
                         worst = (float("inf"), links[i].target_name, y[i], u[i])
             if converged:
-                self.coupling.write(y)
+                self.coupling.accept(y)
+                if s.extrapolation:
+                    self.history.append((t + h, [y[i] for i in self.extrapolated]))
                 return k
             r = [y[i] - u[i] for i in self.relaxed]
             if self.aitken and r_prev is not None:

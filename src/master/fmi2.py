@@ -26,7 +26,8 @@ from typing import Any, Iterable, Sequence
 from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Terminated)
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2Terminated,
+                       fmi2ValueReference)
 
 from .archive import extract
 from .errors import FMUError, UnknownVariableError
@@ -104,9 +105,20 @@ class Refs:
         self.groups = [(t, positions, vrs) for t, (positions, vrs) in groups.items()]
         # the common case, one type: values come back in order, no scattering
         self.single = self.groups[0] if len(self.groups) == 1 else None
+        # Real values are exchanged at every step: their C arrays are made once
+        self.real = {}
+        for t, _positions, vrs in self.groups:
+            if t == "Real":
+                self.real = {"vr": (fmi2ValueReference * len(vrs))(*vrs), "n": len(vrs),
+                             "values": (fmi2Real * len(vrs))()}
 
     def __len__(self):
         return len(self.names)
+
+
+# calls after which the values read before are still the FMU's values
+_KEEPS_VALUES = frozenset({"fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString",
+                           "fmi2GetFMUstate", "fmi2FreeFMUstate"})
 
 
 class Slave:
@@ -120,6 +132,8 @@ class Slave:
         self.time: float | None = None
         self.messages: deque = deque(maxlen=50)  # (status, category, message)
         self._count = 0
+        # (refs, values) of the last read, until a call that may change values
+        self._last_read: tuple[Refs, list] | None = None
         self._instantiated = False
         self._callbacks = None
         try:
@@ -142,6 +156,9 @@ class Slave:
 
     # -- calls -----------------------------------------------------------------
     def _call(self, function: str, method, *args):
+        """Call ``method``; a call that may change values forgets the values read before it."""
+        if function not in _KEEPS_VALUES:
+            self._last_read = None
         mark = self._count
         try:
             return method(*args)
@@ -230,23 +247,45 @@ class Slave:
         return Refs(self.variables, names, owner=self.name)
 
     def getValues(self, refs: Refs) -> list:
-        fmu = self._fmu
+        """The current values of ``refs``. Reading the same ``refs`` again before a call that
+        can change values (``doStep``, ``set*``, ``setFMUstate``, mode changes) asks nothing
+        of the FMU: the master reads an FMU's coupling outputs and its recorded variables
+        with one ``refs`` (``Coupling.refs_including``)."""
+        last = self._last_read
+        if last is not None and last[0] is refs:
+            return list(last[1])
         if refs.single is not None:
-            type_, _pos, vrs = refs.single
-            return self._convert(type_, self._call(f"fmi2Get{_fmi_type(type_)}",
-                                                   getattr(fmu, Refs._GET[type_]), vrs))
-        out = [None] * len(refs.names)
-        for type_, positions, vrs in refs.groups:
-            values = self._convert(type_, self._call(f"fmi2Get{_fmi_type(type_)}",
-                                                     getattr(fmu, Refs._GET[type_]), vrs))
-            for pos, value in zip(positions, values):
-                out[pos] = value
-        return out
+            out = self._get_group(refs, *refs.single)
+        else:
+            out = [None] * len(refs.names)
+            for type_, positions, vrs in refs.groups:
+                for pos, value in zip(positions, self._get_group(refs, type_, positions, vrs)):
+                    out[pos] = value
+        self._last_read = (refs, out)
+        return list(out)
+
+    def _get_group(self, refs: Refs, type_: str, _positions, vrs) -> list:
+        fmu = self._fmu
+        if type_ == "Real":
+            real = refs.real
+            self._call("fmi2GetReal", fmu.fmi2GetReal, fmu.component, real["vr"], real["n"], real["values"])
+            return real["values"][:]
+        return self._convert(type_, self._call(f"fmi2Get{_fmi_type(type_)}", getattr(fmu, Refs._GET[type_]), vrs))
 
     def setValues(self, refs: Refs, values: Sequence) -> None:
         fmu = self._fmu
+        if refs.real and refs.single is not None:  # all Real: the per-step case
+            real = refs.real
+            real["values"][:] = values
+            self._call("fmi2SetReal", fmu.fmi2SetReal, fmu.component, real["vr"], real["n"], real["values"])
+            return
         for type_, positions, vrs in refs.groups:
             chosen = [values[p] for p in positions] if refs.single is None else list(values)
+            if type_ == "Real":
+                real = refs.real
+                real["values"][:] = chosen
+                self._call("fmi2SetReal", fmu.fmi2SetReal, fmu.component, real["vr"], real["n"], real["values"])
+                continue
             if type_ == "Boolean":
                 chosen = [1 if v else 0 for v in chosen]
             self._call(f"fmi2Set{_fmi_type(type_)}", getattr(fmu, Refs._SET[type_]), vrs, chosen)

@@ -37,6 +37,7 @@ class Summary:
     max_step_size_used: float | None = None
     rows: int = 0
     wall_time_s: float = 0.0
+    initialization_time_s: float = 0.0   # of wall_time_s: up to the first step (loading, instantiating, initializing)
     error: str | None = None
     results: Any = field(default=None, repr=False, compare=False)  # the MemorySink, if default
 

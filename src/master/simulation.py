@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time as _time
 from fnmatch import fnmatchcase
+from operator import itemgetter
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -76,11 +77,12 @@ def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
         initialize(slaves, Coupling(slaves, init_links), order, settings)
         coupling = Coupling(slaves, step_links)
         coupling.exchange()
-        recorder = Recorder(scenario, slaves, settings.outputs)
+        recorder = Recorder(scenario, slaves, settings.outputs, refs_for=coupling.refs_including)
         sink_obj.open(recorder.columns)
         sink_obj.write(recorder.row(start))
         summary.rows = 1
         algorithm = make_algorithm(settings, slaves, coupling, order)
+        summary.initialization_time_s = _time.perf_counter() - wall
         iterate_steps(algorithm, settings, start, stop, accepted, rejected)
         summary.complete = True
         return summary
@@ -272,10 +274,16 @@ def solve_initial_loop(coupling: Coupling, atol: float, rtol: float) -> None:
 
 
 class Recorder:
-    """The recorded variables (``component.variable``, system outputs by name)."""
+    """The recorded variables (``component.variable``, system outputs by name).
+
+    Variables with variability ``constant`` or ``fixed`` cannot change after
+    initialization: they are read for the first row only.
+    """
+
+    FIXED = ("constant", "fixed")
 
     def __init__(self, scenario: Scenario, slaves: Sequence[Slave],
-                 patterns: Sequence[str] | None):
+                 patterns: Sequence[str] | None, refs_for: Callable | None = None):
         comps = list(scenario.components)
         system_outputs = {}
         for c in scenario.connections:
@@ -298,23 +306,49 @@ class Recorder:
                         seen.add(cand[0])
         self.columns = ["time"] + [c[0] for c in chosen]
         self._slaves = slaves
-        per_slave: dict[int, list[str]] = {}
+        # per slave: (names read at every row, names read once)
+        per_slave: dict[int, tuple[list[str], list[str]]] = {}
         for _name, i, var, *_ in chosen:
-            names = per_slave.setdefault(i, [])
+            fixed = slaves[i].variables[var].variability in self.FIXED
+            names = per_slave.setdefault(i, ([], []))[fixed]
             if var not in names:
                 names.append(var)
-        self._refs = {i: slaves[i].refs(names) for i, names in per_slave.items()}
-        self._spec = [(i, per_slave[i].index(var), factor, offset, type_ == "Real"
-                       and (factor != 1.0 or offset != 0.0))
-                      for _name, i, var, factor, offset, type_ in chosen]
+        # the varying ones with refs_for(slave, names) (what the coupling reads anyway, see
+        # Coupling.refs_including), so that a row costs no fmi2Get call of its own
+        refs_for = refs_for or (lambda i, names: slaves[i].refs(names))
+        self._refs = {i: refs_for(i, varying) for i, (varying, _fixed) in per_slave.items() if varying}
+        self._fixed_refs = {i: slaves[i].refs(fixed) for i, (_varying, fixed) in per_slave.items() if fixed}
+        self._fixed_values: list | None = None
+        # a row is [t] + the values read of each slave + the fixed ones, picked in column order
+        offset, start = 1, {}
+        for key, refs in [((i, False), r) for i, r in self._refs.items()] + \
+                         [((i, True), r) for i, r in self._fixed_refs.items()]:
+            start[key] = offset
+            offset += len(refs)
+        picks, self._transforms = [0], []
+        for column, (_name, i, var, factor, offset_, type_) in enumerate(chosen, start=1):
+            varying, _fixed = per_slave[i]
+            refs, fixed = (self._refs[i], False) if var in varying else (self._fixed_refs[i], True)
+            picks.append(start[(i, fixed)] + refs.names.index(var))
+            if type_ == "Real" and (factor != 1.0 or offset_ != 0.0):
+                self._transforms.append((column, factor, offset_))
+        self._pick = itemgetter(*picks) if len(picks) > 1 else (lambda flat: (flat[0],))
 
     def row(self, t: float) -> tuple:
-        values = {i: self._slaves[i].getValues(refs) for i, refs in self._refs.items()}
-        out = [t]
-        for i, pos, factor, offset, transform in self._spec:
-            v = values[i][pos]
-            out.append(factor * v + offset if transform else v)
-        return tuple(out)
+        if self._fixed_values is None:
+            self._fixed_values = [v for i, refs in self._fixed_refs.items()
+                                  for v in self._slaves[i].getValues(refs)]
+        flat = [t]
+        for i, refs in self._refs.items():
+            flat += self._slaves[i].getValues(refs)
+        flat += self._fixed_values
+        out = self._pick(flat)
+        if self._transforms:
+            out = list(out)
+            for column, factor, offset in self._transforms:
+                out[column] = factor * out[column] + offset
+            out = tuple(out)
+        return out
 
 
 def make_algorithm(settings: MasterSettings, slaves: Sequence[Slave], coupling: Coupling,

@@ -56,6 +56,7 @@ KINDS = ("input", "output", "parameter", "calculatedParameter")
 ALGORITHMS = ("jacobi", "gauss-seidel", "iterated")
 RELAXATIONS = ("constant", "aitken")
 SWEEPS = ("gauss-seidel", "jacobi")
+EXTRAPOLATION_DEGREES = (0, 1, 2, 3)
 CHOICES = {"algorithm": ALGORITHMS, "relaxation": RELAXATIONS, "sweep": SWEEPS}
 
 
@@ -145,6 +146,7 @@ SETTINGS_ATTRIBUTES = {
     "maxIterations": ("max_iterations", "count"),
     "relaxation": ("relaxation", "choice"),
     "relaxationFactor": ("relaxation_factor", "positive"),
+    "extrapolation": ("extrapolation", "degree"),
     "convergenceVariables": ("convergence_variables", "names"),
     "minStepSize": ("min_step_size", "positive"),
     "maxStepSize": ("max_step_size", "positive"),
@@ -171,6 +173,7 @@ class MasterSettings:
     max_iterations: int = 20
     relaxation: str = "aitken"
     relaxation_factor: float = 1.0
+    extrapolation: int = 0
     convergence_variables: tuple[str, ...] | None = None
     min_step_size: float | None = None
     max_step_size: float | None = None
@@ -239,6 +242,14 @@ def _setting_value(attr: str, kind: str, value: Any, *, origin: str, file=None):
         if text not in choices:
             fail(f"expected one of {', '.join(choices)}")
         return text
+    if kind == "degree":
+        try:
+            number = int(str(value).strip()) if isinstance(value, str) else int(value)
+        except (TypeError, ValueError):
+            fail("expected 0, 1, 2 or 3")
+        if number not in EXTRAPOLATION_DEGREES or (isinstance(value, float) and value != number):
+            fail("expected 0, 1, 2 or 3")
+        return number
     if kind == "count":
         try:
             number = int(str(value).strip()) if isinstance(value, str) else int(value)

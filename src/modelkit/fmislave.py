@@ -120,12 +120,18 @@ class StepSizeCache:
     """Time steppers by communication step size (an implicit stepper's effective matrix depends
     on it), the ``kept`` most recently used ones kept.
 
+    Step sizes within ``SAME`` (relative) of a kept one are taken as that one: a master that
+    adds up its steps lands on the stop time with a last step that differs from the others
+    by round-off only, which is no reason to factorise the model again.
+
     >>> cache = StepSizeCache(kept=1)
     >>> cache.get(1e-3, lambda h: f"stepper {h}"), cache.get(5e-4, lambda h: f"stepper {h}")
     ('stepper 0.001', 'stepper 0.0005')
-    >>> len(cache)
-    1
+    >>> len(cache), cache.get(5e-4 * (1 + 1e-13), lambda h: "a new one")
+    (1, 'stepper 0.0005')
     """
+
+    SAME = 1e-9
 
     def __init__(self, kept: int, initial: dict | None = None):
         self.kept = kept
@@ -136,6 +142,11 @@ class StepSizeCache:
 
     def get(self, h: float, build: Callable[[float], Any]):
         stepper = self._steppers.get(h)
+        if stepper is None:
+            for kept, candidate in self._steppers.items():
+                if abs(kept - h) <= self.SAME * kept:
+                    h, stepper = kept, candidate
+                    break
         if stepper is not None:
             self._steppers.move_to_end(h)
             return stepper
@@ -393,6 +404,12 @@ _CLEAN_ERRORS = {"ParameterError", "ShapeFindingError", "ContactSolveError", "Sl
 INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED = "instantiated", "initialization", "stepping", "terminated"
 
 
+class StepDiscarded(SlaveError):
+    """A step that failed in a way a smaller step may not (an iteration that did not settle):
+    ``doStep`` logs why and answers fmi2Discard, leaving the state at the step start, so
+    that a master can roll back and retry it smaller."""
+
+
 def forget_resources_path(resources: str | os.PathLike) -> None:
     """Take the FMU's ``resources`` folder off ``sys.path``, where the native side puts it at every
     instantiation (not only the first, which imports the slave script), so that the host's
@@ -481,6 +498,8 @@ def _make_base(pythonfmu: ModuleType) -> type:
             self.list_lengths: dict[str, int] = {}     # list parameters flattened to name[1..n]
             self._dirty = True
             self._warned: set[str] = set()
+            self._real_outputs: dict[int, Callable[[], Any]] = {}  # value reference -> getter
+            self._real_inputs: dict[int, str] = {}                 # value reference -> name
 
         # -- declaring variables -----------------------------------------------------------------------
         def _meta(self, name: str, unit: str | None, minimum=None, maximum=None) -> None:
@@ -488,17 +507,21 @@ def _make_base(pythonfmu: ModuleType) -> type:
 
         def add_input(self, name: str, start: float, description: str) -> None:
             self.values[name] = float(start)
-            self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                                        description=description, getter=lambda: self.values[name],
-                                        setter=lambda v: self._set_input(name, v)), nested=False)
+            variable = Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                            description=description, getter=lambda: self.values[name],
+                            setter=lambda v: self._set_input(name, v))
+            self.register_variable(variable, nested=False)
+            self._real_inputs[variable.value_reference] = name
             self._meta(name, unit_of(name))
 
         def add_output(self, name: str, getter: Callable[[], Any], description: str, kind=Real,
                        depends_on: Iterable[str] = ()) -> None:
             extra = {} if kind is Real else {"variability": Fmi2Variability.discrete}
-            self.register_variable(kind(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated,
-                                        description=description, getter=lambda: self._output(getter), **extra),
-                                   nested=False)
+            variable = kind(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated,
+                            description=description, getter=lambda: self._output(getter), **extra)
+            self.register_variable(variable, nested=False)
+            if kind is Real:
+                self._real_outputs[variable.value_reference] = getter
             self._meta(name, unit_of(name) if kind is Real else None)
             self.initial_dependencies[name] = list(depends_on)
 
@@ -659,7 +682,7 @@ def _make_base(pythonfmu: ModuleType) -> type:
             return self._guard("exitInitializationMode", run)
 
         def do_step(self, current_time, step_size):
-            def run():
+            try:
                 if self.phase != STEPPING:
                     raise SlaveError(f"doStep called in the {self.phase} phase (call exitInitializationMode first)")
                 t, h = float(current_time), float(step_size)
@@ -671,7 +694,13 @@ def _make_base(pythonfmu: ModuleType) -> type:
                 self.advance(t, h)
                 self.time = t + h
                 return True
-            return self._guard("doStep", run)
+            except StepDiscarded as err:  # pythonfmu answers False with fmi2Discard
+                self.log(f"{self.instance_name}: doStep discarded at t = {current_time!r} s, h = {step_size!r} s: "
+                         f"{err}", Fmi2Status.discard, "logStatusDiscard")
+                return False
+            except Exception as err:  # reported, then raised: pythonfmu answers fmi2Fatal
+                self._report("doStep", err)
+                raise
 
         def terminate(self):
             def run():
@@ -679,6 +708,15 @@ def _make_base(pythonfmu: ModuleType) -> type:
             return self._guard("terminate", run)
 
         def get_real(self, vrs):
+            if self.phase == STEPPING:  # outputs only, read at every step: straight to their getters
+                getters = self._real_outputs
+                try:
+                    return [float(getters[vr]()) for vr in vrs]
+                except KeyError:
+                    pass  # not only outputs (or a getter failed): the general path says which
+                except Exception as err:
+                    self._report("getReal", err)
+                    raise
             return self._guard("getReal", super().get_real, vrs)
 
         def get_integer(self, vrs):
@@ -691,6 +729,13 @@ def _make_base(pythonfmu: ModuleType) -> type:
             return self._guard("getString", super().get_string, vrs)
 
         def set_real(self, vrs, values):
+            inputs = self._real_inputs  # set at every step: straight to the values
+            if all(vr in inputs for vr in vrs):
+                current = self.values
+                for vr, value in zip(vrs, values):
+                    current[inputs[vr]] = float(value)
+                self._dirty = True
+                return None
             return self._guard("setReal", super().set_real, vrs, values)
 
         def set_integer(self, vrs, values):

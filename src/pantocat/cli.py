@@ -1,6 +1,7 @@
 """The ``pantocat`` command line.
 
-    pantocat run SCENARIO [--out DIR] [--set COMPONENT.PARAMETER=VALUE ...] [--stop-time S] [--no-progress]
+    pantocat run SCENARIO [--out DIR] [--set COMPONENT.PARAMETER=VALUE ...] [--setting NAME=VALUE ...]
+                 [--stop-time S] [--no-progress]
     pantocat validate en50318 [--speed KMH ...] [--json FILE] [--out DIR] [--set NAME=VALUE ...] [--via fmu]
     pantocat catenary presag [--json FILE] [--set NAME=VALUE ...]
     pantocat study sensitivity [--speed KMH ...] [--json FILE] [--markdown FILE] [--set NAME=VALUE ...]
@@ -163,12 +164,18 @@ def run_scenario_command(args) -> int:
     for text in args.set:
         name, value = parse_assignment(text)
         overrides[name] = value
+    settings = {}
+    for text in args.setting:
+        name, sep, value = text.partition("=")
+        if not sep or not name.strip():
+            raise UsageError(f"--setting expects NAME=VALUE, got {text!r}")
+        settings[name.strip()] = value.strip()
     if args.stop_time is not None and not (math.isfinite(args.stop_time) and args.stop_time > 0):
         raise UsageError(f"--stop-time must be a positive number of seconds (got {args.stop_time})")
     out = args.out if args.out is not None else Path("out") / args.scenario.stem
     try:
         report = run_scenario(args.scenario, out, overrides, stop_time=args.stop_time,
-                              progress=not args.no_progress)
+                              progress=not args.no_progress, settings=settings)
     except MasterError as err:
         summary = getattr(err, "summary", None)
         stepped = summary is not None and summary.steps > 0
@@ -253,6 +260,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, metavar="DIR", help="results.csv, summary.json and plots (default out/<scenario>)")
     run.add_argument("--set", action="append", default=[], metavar="COMPONENT.PARAMETER=VALUE",
                      help="override an FMU parameter, e.g. Catenary.contact_wire.tension_N=18000 (repeatable)")
+    run.add_argument("--setting", action="append", default=[], metavar="NAME=VALUE",
+                     help="change a master setting of the scenario (an attribute of its org.pantocat.master "
+                          "annotation, see src/master/README.md), e.g. absoluteTolerance=1e-8 (repeatable)")
     run.add_argument("--stop-time", type=float, metavar="S", help="simulated time to stop at [s]")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(handler=run_scenario_command)

@@ -76,13 +76,14 @@ def evaluation_input(scenario, results_csv: Path, overrides: dict) -> CosimResul
 
 
 def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = None,
-                 stop_time: float | None = None, progress: bool = True) -> dict:
+                 stop_time: float | None = None, progress: bool = True, settings: dict | None = None) -> dict:
     """Run ``scenario_path`` with the master, writing results.csv, summary.json and plots to ``out_dir``.
 
     results.csv is written as the run goes; if the run fails or is interrupted,
     summary.json says ``"complete": false`` and the exception propagates (with
     ``.summary``). Returns the summary, with the EN 50318 statistics for a
-    pantograph–catenary run.
+    pantograph–catenary run. ``settings``: changes to the scenario's master settings
+    (SSD annotation attribute names, e.g. ``{"absoluteTolerance": 1e-8}``).
     """
     from . import plots
     from .validation import verdicts
@@ -103,8 +104,8 @@ def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = No
 
         sink = master.CSVWriter(results_csv, flush_every=200, summary_path=summary_json)
         try:
-            summary = master.simulate(scenario, stop_time, parameter_overrides=overrides, sink=sink,
-                                      progress=advance if bar else None)
+            summary = master.simulate(scenario, stop_time, parameter_overrides=overrides, settings=settings,
+                                      sink=sink, progress=advance if bar else None)
         finally:
             if bar is not None:
                 bar.close()

@@ -84,6 +84,9 @@ def lowpass(force, time_step_s: float, cutoff_hz: float = CUTOFF_HZ) -> np.ndarr
     return signal.sosfiltfilt(sos, np.asarray(force, dtype=float))
 
 
+SECTION_SLACK_M = 1e-6  # far below a sample's spacing (0.07–0.08 m at 1 ms), far above round-off
+
+
 def analysed_section(n_spans: int, span_length: float) -> tuple[float, float]:
     """Track positions (x0, x1) of the two central spans, x = 0 at the first support.
 
@@ -133,7 +136,9 @@ def statistics(result) -> dict[str, float]:
     history = result.history
     x0, x1 = analysed_section(result.n_spans, result.span_length_m)
     position = history["position_m"].to_numpy()
-    inside = (position >= x0) & (position <= x1)
+    # Both ends count, also for a sample that round-off puts a hair outside (positions are
+    # x0 + v·t in one solver and summed steps in another): SECTION_SLACK_M.
+    inside = (position >= x0 - SECTION_SLACK_M) & (position <= x1 + SECTION_SLACK_M)
     if not inside.any():
         raise ValueError(f"the run has no samples in the analysed section {x0:g}–{x1:g} m")
     raw = history["contact_force_N"].to_numpy()

@@ -16,6 +16,7 @@ import pandas as pd
 
 import catenary_fmu
 from catenary_fmu.geometry import CONTACT_W
+from catenary_fmu.initial import StaticContactSolver
 from modelkit.integrators import GeneralizedAlpha
 from pantograph_fmu.lumped import LumpedPantograph, PantographDynamics
 
@@ -69,10 +70,15 @@ def simulate(catenary_params, pantograph_params, progress: bool = False) -> RunR
     h = catenary.scheme.h
     n_steps = int(np.floor((x_end - x_start) / (speed * h) + 1e-9))
 
-    force, displacement, q = static_contact(catenary, model, x_start)
+    if pantograph_params["initial.use_contact_force_input"]:
+        force, displacement, q = static_contact(catenary, model, x_start)
+        pan_state = pantograph.state_at_rest(force)
+        pan_state.position[:] = q
+    else:  # at rest under the given force, the catenary in static contact with the head so placed
+        pan_state = pantograph.state_at_rest(pantograph_params["initial.contact_force_N"])
+        contact = StaticContactSolver(catenary).solve(x_start, float(pan_state.position[0]))
+        force, displacement = contact.force_N, contact.displacement
     cat_state = catenary.state_at_rest(displacement, contact_force=force, contact_position=x_start)
-    pan_state = pantograph.state_at_rest(force)
-    pan_state.position[:] = q
 
     static = catenary.shape.displacement
     arm_dofs = lay.dof(catenary.structure.arm_nodes, CONTACT_W)

@@ -66,16 +66,22 @@ class LumpedPantograph:
 
 @dataclass
 class PantographState:
+    """Head and frame state. :class:`PantographDynamics` makes new arrays at every step and
+    never writes into a state's, so saved states may share them (``copy`` for an independent one)."""
+
     position: np.ndarray       # (head, frame) [m]
     velocity: np.ndarray       # [m/s]
     acceleration: np.ndarray   # [m/s²]
     contact_force: float       # [N]
+    packed: np.ndarray | None = None  # (position, velocity, acceleration) if the three are views of it
 
     def copy(self) -> "PantographState":
         return PantographState(self.position.copy(), self.velocity.copy(), self.acceleration.copy(),
                                self.contact_force)
 
     def vector(self) -> np.ndarray:
+        if self.packed is not None:
+            return self.packed
         return np.concatenate([self.position, self.velocity, self.acceleration])
 
 
@@ -111,11 +117,19 @@ class PantographDynamics:
     def state_at_rest(self, contact_force: float) -> PantographState:
         return PantographState(self.model.static_position(contact_force), np.zeros(2), np.zeros(2), contact_force)
 
+    def free_step(self, state: PantographState) -> np.ndarray:
+        """The state at the step end (positions, velocities, accelerations) without the new contact force."""
+        return self._transition @ state.vector() + self._per_old_force * state.contact_force + self._constant
+
     def predict_head(self, state: PantographState) -> tuple[float, float, np.ndarray]:
         """Head position at the step end without contact force, its compliance [m/N], and the free step."""
-        free = self._transition @ state.vector() + self._per_old_force * state.contact_force + self._constant
+        free = self.free_step(state)
         return float(free[0]), float(-self._per_new_force[0]), free
 
     def finish(self, free: np.ndarray, contact_force: float) -> PantographState:
         new = free + self._per_new_force * contact_force
-        return PantographState(new[:2], new[2:4], new[4:], contact_force)
+        return PantographState(new[:2], new[2:4], new[4:], contact_force, new)
+
+    def step(self, state: PantographState, contact_force: float) -> PantographState:
+        """One step with the contact force at its end given."""
+        return self.finish(self.free_step(state), contact_force)

@@ -47,7 +47,7 @@ _pythonfmu = _fmislave.pythonfmu_for(Path(__file__).resolve().parent, BUNDLE_ID)
 
 # Parameters that do not change the static state (so the initial outputs do not depend on them).
 _DYNAMIC_ONLY = {"damping.rayleigh_mass_per_s", "damping.rayleigh_stiffness_s", "solver.integrator",
-                 "solver.time_step_s", "solver.hht_alpha"}
+                 "solver.time_step_s", "solver.hht_alpha", "solver.max_active_set_iterations"}
 
 
 class Catenary(_fmislave.slave_base(_pythonfmu)):
@@ -126,6 +126,8 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
         model = catenary_fmu.build(p)
         lay = model.structure.layout
         self.arm_dofs = lay.dof(model.structure.arm_nodes, geometry.CONTACT_W)
+        self.static_arms = model.shape.displacement[self.arm_dofs]
+        self.unused_supports = [0.0] * (MAX_SPANS + 1 - self.arm_dofs.size)
         self.x_range = (float(lay.x[0]), float(lay.x[-1]))
         self.statics = initial.StaticContactSolver(model)
         self.steppers = _fmislave.StepSizeCache(STEPPERS_KEPT, {model.scheme.h: model})
@@ -146,7 +148,8 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
         dynamics = self.bundle.import_module("catenary_fmu.dynamics")
         p, model = self.p, self.model
         scheme = integrators.GeneralizedAlpha.named(p["solver.integrator"], h, p["solver.hht_alpha"])
-        dyn = dynamics.CatenaryDynamics(model.structure, model.shape, scheme, model.contact_stiffness)
+        dyn = dynamics.CatenaryDynamics(model.structure, model.shape, scheme, model.contact_stiffness,
+                                        model.max_active_set_iterations)
         self.info(f"catenary stepper factorised for step size h = {h!r} s")
         return dyn
 
@@ -167,8 +170,8 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
     def _publish(self, displacement, x, force, wire, uplift, lateral, iterations) -> None:
         self.out.update(contact_force_N=float(force), wire_height_m=float(wire), uplift_m=float(uplift),
                         lateral_position_m=float(lateral), active_set_iterations=int(iterations))
-        arms = displacement[self.arm_dofs] - self.model.shape.displacement[self.arm_dofs]
-        self.supports = [float(u) for u in arms] + [0.0] * (MAX_SPANS + 1 - arms.size)
+        arms = displacement[self.arm_dofs] - self.static_arms
+        self.supports = arms.tolist() + self.unused_supports
 
     def _publish_static(self, contact, x) -> None:
         d = contact.displacement
@@ -194,7 +197,10 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
     def advance(self, t: float, h: float) -> None:
         x, head = self._position(), self._head()
         dyn = self.stepper(h)
-        state, contact = dyn.step(self.state, x, head, 0.0)  # prescribed head
+        try:
+            state, contact = dyn.step(self.state, x, head, 0.0)  # prescribed head
+        except self.bundle.import_module("catenary_fmu.dynamics").ContactSolveError as err:
+            raise _fmislave.StepDiscarded(str(err)) from None  # a smaller step may settle
         self.state = state
         self._publish(state.displacement, x, contact.force_N, contact.wire_height_m, contact.uplift_m,
                       contact.lateral_position_m, contact.iterations)

@@ -43,7 +43,8 @@ def _support():
 _fmislave = _support()
 _pythonfmu = _fmislave.pythonfmu_for(Path(__file__).resolve().parent, BUNDLE_ID)
 
-_STATIC = ["contact_force_N", "head.stiffness_N_per_m", "frame.stiffness_N_per_m", "uplift.static_force_N"]
+_STATIC = ["contact_force_N", "head.stiffness_N_per_m", "frame.stiffness_N_per_m", "uplift.static_force_N",
+           "initial.use_contact_force_input", "initial.contact_force_N"]
 
 
 class Pantograph(_fmislave.slave_base(_pythonfmu)):
@@ -66,9 +67,9 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
         k1, k2, f0 = d["head.stiffness_N_per_m"], d["frame.stiffness_N_per_m"], d["uplift.static_force_N"]
         self.add_input("contact_force_N", f0 * k1 / (k1 + k2),
                        "contact force on the head at the END of the communication step (compression positive). "
-                       "Its value at exitInitializationMode sets the initial state, at rest under that force; the "
-                       "start value is the static contact force against a rigid wire at the nominal height, "
-                       "F0 k1/(k1+k2), for the default parameters")
+                       "Its value at exitInitializationMode sets the initial state, at rest under that force, unless "
+                       "initial.use_contact_force_input is false; the start value is the static contact force "
+                       "against a rigid wire at the nominal height, F0 k1/(k1+k2), for the default parameters")
         outputs = [
             ("head_height_m", "head height, upwards from the nominal contact-wire height", _STATIC),
             ("head_velocity_m_per_s", "head velocity, upwards", []),
@@ -116,7 +117,7 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
     def _at_rest(self):
         import numpy as np  # (a requirement of the bundle, checked when prepare() imported the model)
 
-        force = self._force()
+        force = self._force() if self.p["initial.use_contact_force_input"] else self.p["initial.contact_force_N"]
         return self.lumped.PantographState(self.model.static_position(force), np.zeros(2), np.zeros(2), force)
 
     # -- BundledSlave ----------------------------------------------------------------------------
@@ -133,15 +134,14 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
                   f"{self.state.position[0]:.6f} m")
 
     def advance(self, t: float, h: float) -> None:
-        force = self._force()
-        dyn = self.stepper(h)
-        _, _, free = dyn.predict_head(self.state)
-        self.state = dyn.finish(free, force)
+        self.state = self.stepper(h).step(self.state, self._force())
         self._publish(t + h)
 
     def capture(self) -> dict:
+        # A step makes new arrays and never writes into a state's (pantograph_fmu.lumped.PantographState),
+        # so the saved state may share them.
         s = self.state
-        return {"position": s.position.copy(), "velocity": s.velocity.copy(), "acceleration": s.acceleration.copy(),
+        return {"position": s.position, "velocity": s.velocity, "acceleration": s.acceleration,
                 "contact_force": float(s.contact_force), "out": dict(self.out)}
 
     def restore(self, state) -> None:
@@ -149,6 +149,6 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
             self.state = None
             return
         self.prepare()
-        self.state = self.lumped.PantographState(state["position"].copy(), state["velocity"].copy(),
-                                                 state["acceleration"].copy(), state["contact_force"])
+        self.state = self.lumped.PantographState(state["position"], state["velocity"], state["acceleration"],
+                                                 state["contact_force"])
         self.out = dict(state["out"])
