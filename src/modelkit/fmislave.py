@@ -730,13 +730,15 @@ def _make_base(pythonfmu: ModuleType) -> type:
 
         def set_real(self, vrs, values):
             inputs = self._real_inputs  # set at every step: straight to the values
-            if all(vr in inputs for vr in vrs):
-                current = self.values
-                for vr, value in zip(vrs, values):
-                    current[inputs[vr]] = float(value)
-                self._dirty = True
-                return None
-            return self._guard("setReal", super().set_real, vrs, values)
+            try:
+                names = [inputs[vr] for vr in vrs]
+            except KeyError:  # not only inputs: the general path says which
+                return self._guard("setReal", super().set_real, vrs, values)
+            current = self.values
+            for name, value in zip(names, values):
+                current[name] = float(value)
+            self._dirty = True
+            return None
 
         def set_integer(self, vrs, values):
             return self._guard("setInteger", super().set_integer, vrs, values)
@@ -802,11 +804,13 @@ def _make_base(pythonfmu: ModuleType) -> type:
             raise NotImplementedError
 
         def capture(self) -> dict:
-            """The model's whole internal state (after initialization), copied."""
+            """The model's whole internal state (after initialization): arrays that a later step could
+            write into are copied; those a step only replaces may be shared."""
             raise NotImplementedError
 
         def restore(self, state: dict | None) -> None:
-            """Continue from ``state`` (None: a state taken before initialization ended); copies it.
+            """Continue from ``state`` (None: a state taken before initialization ended), which stays
+            valid for further restores (do not write into its arrays).
 
             ``self.values`` (parameters, inputs) are already restored: build the model for them if needed.
             """

@@ -12,6 +12,7 @@ file a second time on every instantiation, in the namespace of the first import.
 import importlib.util
 import math
 import sys
+from functools import partial
 from pathlib import Path
 
 
@@ -61,6 +62,7 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # out and supports are updated in place: the output getters hold them
         self.out = {"contact_force_N": 0.0, "wire_height_m": 0.0, "uplift_m": 0.0, "lateral_position_m": 0.0,
                     "active_set_iterations": 0}
         self.supports = [0.0] * (MAX_SPANS + 1)
@@ -86,12 +88,12 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
                                   "lateral displacement)",
         }
         for name, text in outputs.items():
-            self.add_output(name, lambda name=name: self.out[name], text, depends_on=static)
-        self.add_output("active_set_iterations", lambda: self.out["active_set_iterations"],
+            self.add_output(name, partial(self.out.__getitem__, name), text, depends_on=static)
+        self.add_output("active_set_iterations", partial(self.out.__getitem__, "active_set_iterations"),
                         "iterations of the step's dropper/contact active-set solve (0 at initialization)",
                         kind=_pythonfmu.Integer)
         for k in range(1, MAX_SPANS + 2):
-            self.add_output(f"uplift_support_m[{k}]", lambda k=k: self.supports[k - 1],
+            self.add_output(f"uplift_support_m[{k}]", partial(self.supports.__getitem__, k - 1),
                             f"contact-wire uplift at support {k} (steady-arm registration point, x = (k-1) * "
                             f"span_length_m) relative to the static shape; 0 for k > support_count",
                             depends_on=static)
@@ -171,7 +173,7 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
         self.out.update(contact_force_N=float(force), wire_height_m=float(wire), uplift_m=float(uplift),
                         lateral_position_m=float(lateral), active_set_iterations=int(iterations))
         arms = displacement[self.arm_dofs] - self.static_arms
-        self.supports = arms.tolist() + self.unused_supports
+        self.supports[:] = arms.tolist() + self.unused_supports
 
     def _publish_static(self, contact, x) -> None:
         d = contact.displacement
@@ -226,5 +228,5 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
                                     velocity=s["velocity"], acceleration=s["acceleration"],
                                     slack=s["slack"], slack_correction=s["slack_correction"],
                                     contact_force=s["contact_force"], contact_position=s["contact_position"])
-        self.out = dict(state["out"])
-        self.supports = list(state["supports"])
+        self.out.update(state["out"])
+        self.supports[:] = state["supports"]

@@ -11,6 +11,7 @@ file a second time on every instantiation, in the namespace of the first import.
 import importlib.util
 import math
 import sys
+from functools import partial
 from pathlib import Path
 
 
@@ -58,6 +59,7 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # updated in place: the output getters hold it
         self.out = {"head_height_m": 0.0, "head_velocity_m_per_s": 0.0, "frame_height_m": 0.0,
                     "frame_velocity_m_per_s": 0.0, "pantograph_position_m": 0.0, "speed_m_per_s": 0.0}
         self.steppers = _fmislave.StepSizeCache(STEPPERS_KEPT)
@@ -80,7 +82,7 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
             ("speed_m_per_s", "running speed, run.speed_kmh / 3.6", ["run.speed_kmh"]),
         ]
         for name, text, depends_on in outputs:
-            self.add_output(name, lambda name=name: self.out[name], text, depends_on=depends_on)
+            self.add_output(name, partial(self.out.__getitem__, name), text, depends_on=depends_on)
         self.add_parameters()
 
     # -- the model -------------------------------------------------------------------------------
@@ -151,4 +153,4 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
         self.prepare()
         self.state = self.lumped.PantographState(state["position"], state["velocity"], state["acceleration"],
                                                  state["contact_force"])
-        self.out = dict(state["out"])
+        self.out.update(state["out"])
