@@ -269,7 +269,8 @@ def test_variable_step_size(pair):
     contact = StaticContactSolver(base).solve(X0, head0)
     state = base.state_at_rest(contact.displacement, contact.force_N, X0)
     for h, x, head in record:
-        dyn = CatenaryDynamics(base.structure, base.shape, GeneralizedAlpha.named("houbolt", h), base.contact_stiffness)
+        dyn = CatenaryDynamics(base.structure, base.shape, GeneralizedAlpha.named("houbolt", h), base.contact_stiffness,
+                               base.max_active_set_iterations)
         state, result = dyn.step(state, x, head, 0.0)
     assert cat.get("contact_force_N") == pytest.approx(result.force_N, rel=1e-9)
     assert cat.get("wire_height_m") == pytest.approx(result.wire_height_m, rel=1e-9)

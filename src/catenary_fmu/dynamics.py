@@ -86,7 +86,7 @@ class _ContactElement:
 
 class CatenaryDynamics:
     def __init__(self, structure: Structure, shape: StaticShape, scheme: GeneralizedAlpha,
-                 contact_stiffness: float, max_active_set_iterations: int = 100):
+                 contact_stiffness: float, max_active_set_iterations: int):
         self.structure, self.shape, self.scheme = structure, shape, scheme
         self.contact_stiffness = contact_stiffness
         self.max_active_set_iterations = int(max_active_set_iterations)

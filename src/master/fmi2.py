@@ -255,16 +255,17 @@ class Slave:
         if last is not None and last[0] is refs:
             return list(last[1])
         if refs.single is not None:
-            out = self._get_group(refs, *refs.single)
+            type_, _positions, vrs = refs.single
+            out = self._get_group(refs, type_, vrs)
         else:
             out = [None] * len(refs.names)
             for type_, positions, vrs in refs.groups:
-                for pos, value in zip(positions, self._get_group(refs, type_, positions, vrs)):
+                for pos, value in zip(positions, self._get_group(refs, type_, vrs)):
                     out[pos] = value
         self._last_read = (refs, out)
         return list(out)
 
-    def _get_group(self, refs: Refs, type_: str, _positions, vrs) -> list:
+    def _get_group(self, refs: Refs, type_: str, vrs) -> list:
         fmu = self._fmu
         if type_ == "Real":
             real = refs.real
@@ -274,13 +275,8 @@ class Slave:
 
     def setValues(self, refs: Refs, values: Sequence) -> None:
         fmu = self._fmu
-        if refs.real and refs.single is not None:  # all Real: the per-step case
-            real = refs.real
-            real["values"][:] = values
-            self._call("fmi2SetReal", fmu.fmi2SetReal, fmu.component, real["vr"], real["n"], real["values"])
-            return
         for type_, positions, vrs in refs.groups:
-            chosen = [values[p] for p in positions] if refs.single is None else list(values)
+            chosen = [values[p] for p in positions] if refs.single is None else values
             if type_ == "Real":
                 real = refs.real
                 real["values"][:] = chosen
@@ -288,7 +284,7 @@ class Slave:
                 continue
             if type_ == "Boolean":
                 chosen = [1 if v else 0 for v in chosen]
-            self._call(f"fmi2Set{_fmi_type(type_)}", getattr(fmu, Refs._SET[type_]), vrs, chosen)
+            self._call(f"fmi2Set{_fmi_type(type_)}", getattr(fmu, Refs._SET[type_]), vrs, list(chosen))
 
     @staticmethod
     def _convert(type_: str, values: list) -> list:

@@ -405,7 +405,7 @@ INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED = "instantiated", "initializa
 
 
 class StepDiscarded(SlaveError):
-    """A step that failed in a way a smaller step may not (an iteration that did not settle):
+    """A step that failed where a smaller one may succeed (an iteration that did not settle):
     ``doStep`` logs why and answers fmi2Discard, leaving the state at the step start, so
     that a master can roll back and retry it smaller."""
 
@@ -734,10 +734,8 @@ def _make_base(pythonfmu: ModuleType) -> type:
                 names = [inputs[vr] for vr in vrs]
             except KeyError:  # not only inputs: the general path says which
                 return self._guard("setReal", super().set_real, vrs, values)
-            current = self.values
             for name, value in zip(names, values):
-                current[name] = float(value)
-            self._dirty = True
+                self._set_input(name, value)
             return None
 
         def set_integer(self, vrs, values):
