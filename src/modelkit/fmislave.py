@@ -498,8 +498,10 @@ def _make_base(pythonfmu: ModuleType) -> type:
             self.list_lengths: dict[str, int] = {}     # list parameters flattened to name[1..n]
             self._dirty = True
             self._warned: set[str] = set()
-            self._real_outputs: dict[int, Callable[[], Any]] = {}  # value reference -> getter
+            self.output_values: list = []  # each Real output's value at its value reference (None elsewhere)
+            self._real_output_vrs: list[int] = []
             self._real_inputs: dict[int, str] = {}                 # value reference -> name
+            self._parameters_saved: dict | None = None              # see _parameters_for_state
 
         # -- declaring variables -----------------------------------------------------------------------
         def _meta(self, name: str, unit: str | None, minimum=None, maximum=None) -> None:
@@ -514,16 +516,41 @@ def _make_base(pythonfmu: ModuleType) -> type:
             self._real_inputs[variable.value_reference] = name
             self._meta(name, unit_of(name))
 
-        def add_output(self, name: str, getter: Callable[[], Any], description: str, kind=Real,
-                       depends_on: Iterable[str] = ()) -> None:
-            extra = {} if kind is Real else {"variability": Fmi2Variability.discrete}
-            variable = kind(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated,
-                            description=description, getter=lambda: self._output(getter), **extra)
+        def add_real_output(self, name: str, description: str, depends_on: Iterable[str] = ()) -> int:
+            """A Real output whose value the model writes to ``output_values[vr]``; returns vr.
+
+            Read at every step, so ``get_real`` takes them straight from that list."""
+            reference: list[int] = []
+            variable = Real(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated,
+                            description=description,
+                            getter=lambda: self._output(lambda: self.output_values[reference[0]]))
             self.register_variable(variable, nested=False)
-            if kind is Real:
-                self._real_outputs[variable.value_reference] = getter
-            self._meta(name, unit_of(name) if kind is Real else None)
+            vr = variable.value_reference
+            reference.append(vr)
+            table = self.output_values
+            table.extend([None] * (vr + 1 - len(table)))
+            table[vr] = 0.0
+            self._real_output_vrs.append(vr)
+            self._meta(name, unit_of(name))
             self.initial_dependencies[name] = list(depends_on)
+            return vr
+
+        def add_discrete_output(self, name: str, getter: Callable[[], Any], description: str, kind=Integer,
+                                depends_on: Iterable[str] = ()) -> None:
+            variable = kind(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated,
+                            variability=Fmi2Variability.discrete, description=description,
+                            getter=lambda: self._output(getter))
+            self.register_variable(variable, nested=False)
+            self._meta(name, None)
+            self.initial_dependencies[name] = list(depends_on)
+
+        def saved_outputs(self) -> list[float]:
+            """The Real outputs' values, for ``capture``."""
+            return [self.output_values[vr] for vr in self._real_output_vrs]
+
+        def restore_outputs(self, values: list[float]) -> None:
+            for vr, value in zip(self._real_output_vrs, values):
+                self.output_values[vr] = value
 
         def add_calculated_parameter(self, name: str, getter: Callable[[], int], description: str,
                                      depends_on: Iterable[str] = ()) -> None:
@@ -597,11 +624,13 @@ def _make_base(pythonfmu: ModuleType) -> type:
             self.p = p
             return self.model
 
-        def _parameter_values(self, values: dict) -> list:
-            """The FMI parameters' entries of ``values`` (which also holds inputs), in a fixed order."""
-            return [values[f"{name}[{i}]"] for name in self.defaults if name in self.list_lengths
-                    for i in range(1, self.list_lengths[name] + 1)] + \
-                   [values[name] for name in self.defaults if name not in self.list_lengths]
+        def _parameters_for_state(self) -> dict:
+            """The parameters' entries of ``values``, one copy shared by every FMU state taken
+            until a parameter changes (states are taken at every step; parameters are fixed)."""
+            if self._parameters_saved is None:
+                inputs = set(self._real_inputs.values())
+                self._parameters_saved = {n: v for n, v in self.values.items() if n not in inputs}
+            return self._parameters_saved
 
         def _build_parameters(self):
             p = self.defaults.copy()
@@ -623,6 +652,7 @@ def _make_base(pythonfmu: ModuleType) -> type:
                                               f"the new value {value!r} is ignored")
                 return
             self.values[name] = value
+            self._parameters_saved = None
             self._dirty = True
 
         def _output(self, getter: Callable[[], Any]):
@@ -708,16 +738,15 @@ def _make_base(pythonfmu: ModuleType) -> type:
             return self._guard("terminate", run)
 
         def get_real(self, vrs):
-            if self.phase == STEPPING:  # outputs only, read at every step: straight to their getters
-                getters = self._real_outputs
+            if self.phase == STEPPING:  # Real outputs only, read at every step: straight from the table
+                table = self.output_values
                 try:
-                    return [float(getters[vr]()) for vr in vrs]
-                except KeyError:
-                    pass  # not only outputs (or a getter failed): the general path says which
-                except Exception as err:
-                    self._report("getReal", err)
-                    raise
-            return self._guard("getReal", super().get_real, vrs)
+                    values = [table[vr] for vr in vrs]
+                except IndexError:
+                    values = None
+                if values is not None and None not in values:
+                    return values
+            return self._guard("getReal", super().get_real, vrs)  # (and its checks and messages)
 
         def get_integer(self, vrs):
             return self._guard("getInteger", super().get_integer, vrs)
@@ -751,7 +780,9 @@ def _make_base(pythonfmu: ModuleType) -> type:
         def _get_fmu_state(self):
             def run():
                 return {"model": type(self).__name__, "bundle": self.bundle.id, "phase": self.phase,
-                        "time": self.time, "start_time": self.start_time, "values": dict(self.values),
+                        "time": self.time, "start_time": self.start_time,
+                        "parameters": self._parameters_for_state(),
+                        "inputs": {name: self.values[name] for name in self._real_inputs.values()},
                         "dirty": self._dirty, "model_state": self.capture() if self.phase in (STEPPING, TERMINATED)
                         else None}
             return self._guard("getFMUstate", run)
@@ -764,10 +795,13 @@ def _make_base(pythonfmu: ModuleType) -> type:
                 if state.get("model") != type(self).__name__ or state.get("bundle") != self.bundle.id:
                     raise SlaveError(f"the FMU state belongs to {state.get('model')} (bundle {state.get('bundle')}), "
                                      f"not to this {type(self).__name__} (bundle {self.bundle.id})")
-                if (state["phase"] not in (STEPPING, TERMINATED)
-                        or self._parameter_values(state["values"]) != self._parameter_values(self.values)):
+                parameters = state["parameters"]
+                if state["phase"] not in (STEPPING, TERMINATED) or (
+                        parameters is not self._parameters_saved and parameters != self._parameters_for_state()):
                     self._fixed_parameters = None
-                self.values.update(state["values"])
+                self.values.update(parameters)
+                self.values.update(state["inputs"])
+                self._parameters_saved = parameters
                 self.time, self.start_time, self.phase = state["time"], state["start_time"], state["phase"]
                 self._dirty = state["dirty"]
                 self.restore(state["model_state"])

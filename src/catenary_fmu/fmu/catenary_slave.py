@@ -12,7 +12,6 @@ file a second time on every instantiation, in the namespace of the first import.
 import importlib.util
 import math
 import sys
-from functools import partial
 from pathlib import Path
 
 
@@ -62,10 +61,7 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        # out and supports are updated in place: the output getters hold them
-        self.out = {"contact_force_N": 0.0, "wire_height_m": 0.0, "uplift_m": 0.0, "lateral_position_m": 0.0,
-                    "active_set_iterations": 0}
-        self.supports = [0.0] * (MAX_SPANS + 1)
+        self.active_set_iterations = 0
         self.steppers = _fmislave.StepSizeCache(STEPPERS_KEPT)
         self.state = None
 
@@ -87,16 +83,16 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
             "lateral_position_m": "lateral position of the contact wire at the contact point (stagger plus "
                                   "lateral displacement)",
         }
-        for name, text in outputs.items():
-            self.add_output(name, partial(self.out.__getitem__, name), text, depends_on=static)
-        self.add_output("active_set_iterations", partial(self.out.__getitem__, "active_set_iterations"),
-                        "iterations of the step's dropper/contact active-set solve (0 at initialization)",
-                        kind=_pythonfmu.Integer)
-        for k in range(1, MAX_SPANS + 2):
-            self.add_output(f"uplift_support_m[{k}]", partial(self.supports.__getitem__, k - 1),
-                            f"contact-wire uplift at support {k} (steady-arm registration point, x = (k-1) * "
-                            f"span_length_m) relative to the static shape; 0 for k > support_count",
-                            depends_on=static)
+        self.vr = {name: self.add_real_output(name, text, depends_on=static) for name, text in outputs.items()}
+        self.add_discrete_output("active_set_iterations", lambda: self.active_set_iterations,
+                                 "iterations of the step's dropper/contact active-set solve (0 at initialization)")
+        supports = [self.add_real_output(f"uplift_support_m[{k}]",
+                                         f"contact-wire uplift at support {k} (steady-arm registration point, "
+                                         f"x = (k-1) * span_length_m) relative to the static shape; 0 for "
+                                         f"k > support_count", depends_on=static)
+                    for k in range(1, MAX_SPANS + 2)]
+        self.first_support_vr = supports[0]  # consecutive: _publish writes them as one slice
+        assert supports == list(range(supports[0], supports[0] + len(supports)))
         self.add_calculated_parameter("support_count", lambda: int(self.values["geometry.n_spans"]) + 1,
                                       "number of supports, n_spans + 1: uplift_support_m[k] exists for "
                                       "k <= support_count", depends_on=["geometry.n_spans"])
@@ -129,7 +125,6 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
         lay = model.structure.layout
         self.arm_dofs = lay.dof(model.structure.arm_nodes, geometry.CONTACT_W)
         self.static_arms = model.shape.displacement[self.arm_dofs]
-        self.unused_supports = [0.0] * (MAX_SPANS + 1 - self.arm_dofs.size)
         self.x_range = (float(lay.x[0]), float(lay.x[-1]))
         self.statics = initial.StaticContactSolver(model)
         self.steppers = _fmislave.StepSizeCache(STEPPERS_KEPT, {model.scheme.h: model})
@@ -170,10 +165,14 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
         return head
 
     def _publish(self, displacement, x, force, wire, uplift, lateral, iterations) -> None:
-        self.out.update(contact_force_N=float(force), wire_height_m=float(wire), uplift_m=float(uplift),
-                        lateral_position_m=float(lateral), active_set_iterations=int(iterations))
-        arms = displacement[self.arm_dofs] - self.static_arms
-        self.supports[:] = arms.tolist() + self.unused_supports
+        values, vr = self.output_values, self.vr
+        values[vr["contact_force_N"]] = float(force)
+        values[vr["wire_height_m"]] = float(wire)
+        values[vr["uplift_m"]] = float(uplift)
+        values[vr["lateral_position_m"]] = float(lateral)
+        self.active_set_iterations = int(iterations)
+        first = self.first_support_vr
+        values[first:first + self.arm_dofs.size] = (displacement[self.arm_dofs] - self.static_arms).tolist()
 
     def _publish_static(self, contact, x) -> None:
         d = contact.displacement
@@ -215,7 +214,7 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
                           "velocity": s.velocity, "acceleration": s.acceleration,
                           "slack": s.slack, "slack_correction": s.slack_correction,
                           "contact_force": float(s.contact_force), "contact_position": float(s.contact_position)},
-                "out": dict(self.out), "supports": list(self.supports)}
+                "outputs": self.saved_outputs(), "active_set_iterations": self.active_set_iterations}
 
     def restore(self, state) -> None:
         if state is None:
@@ -228,5 +227,5 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
                                     velocity=s["velocity"], acceleration=s["acceleration"],
                                     slack=s["slack"], slack_correction=s["slack_correction"],
                                     contact_force=s["contact_force"], contact_position=s["contact_position"])
-        self.out.update(state["out"])
-        self.supports[:] = state["supports"]
+        self.restore_outputs(state["outputs"])
+        self.active_set_iterations = state["active_set_iterations"]

@@ -11,7 +11,6 @@ file a second time on every instantiation, in the namespace of the first import.
 import importlib.util
 import math
 import sys
-from functools import partial
 from pathlib import Path
 
 
@@ -59,9 +58,6 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        # updated in place: the output getters hold it
-        self.out = {"head_height_m": 0.0, "head_velocity_m_per_s": 0.0, "frame_height_m": 0.0,
-                    "frame_velocity_m_per_s": 0.0, "pantograph_position_m": 0.0, "speed_m_per_s": 0.0}
         self.steppers = _fmislave.StepSizeCache(STEPPERS_KEPT)
         self.state = None
 
@@ -81,8 +77,7 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
              ["run.start_position_m"]),
             ("speed_m_per_s", "running speed, run.speed_kmh / 3.6", ["run.speed_kmh"]),
         ]
-        for name, text, depends_on in outputs:
-            self.add_output(name, partial(self.out.__getitem__, name), text, depends_on=depends_on)
+        self.vr = {name: self.add_real_output(name, text, depends_on=depends_on) for name, text, depends_on in outputs}
         self.add_parameters()
 
     # -- the model -------------------------------------------------------------------------------
@@ -111,10 +106,13 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
     def _publish(self, t: float) -> None:
         s, p = self.state, self.p
         speed = p["run.speed_kmh"] / 3.6
-        self.out.update(head_height_m=float(s.position[0]), head_velocity_m_per_s=float(s.velocity[0]),
-                        frame_height_m=float(s.position[1]), frame_velocity_m_per_s=float(s.velocity[1]),
-                        pantograph_position_m=float(p["run.start_position_m"] + speed * (t - self.start_time)),
-                        speed_m_per_s=float(speed))
+        values, vr = self.output_values, self.vr
+        values[vr["head_height_m"]] = float(s.position[0])
+        values[vr["head_velocity_m_per_s"]] = float(s.velocity[0])
+        values[vr["frame_height_m"]] = float(s.position[1])
+        values[vr["frame_velocity_m_per_s"]] = float(s.velocity[1])
+        values[vr["pantograph_position_m"]] = float(p["run.start_position_m"] + speed * (t - self.start_time))
+        values[vr["speed_m_per_s"]] = float(speed)
 
     def _at_rest(self):
         import numpy as np  # (a requirement of the bundle, checked when prepare() imported the model)
@@ -144,7 +142,7 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
         # so the saved state may share them.
         s = self.state
         return {"position": s.position, "velocity": s.velocity, "acceleration": s.acceleration,
-                "contact_force": float(s.contact_force), "out": dict(self.out)}
+                "contact_force": float(s.contact_force), "outputs": self.saved_outputs()}
 
     def restore(self, state) -> None:
         if state is None:
@@ -153,4 +151,4 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
         self.prepare()
         self.state = self.lumped.PantographState(state["position"], state["velocity"], state["acceleration"],
                                                  state["contact_force"])
-        self.out.update(state["out"])
+        self.restore_outputs(state["outputs"])
