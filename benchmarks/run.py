@@ -16,7 +16,7 @@ Sections:
    Hard target: below 1024 MiB.
 5. The same run co-simulated: ``scenarios/en50318_250kmh.ssd`` through the
    FMUs (``fmus/``, built by ``make fmus``) and the master, in turns with the
-   standalone run (3 pairs): the median ratio of the whole runs (build or
+   standalone run (5 pairs): the median ratio of the whole runs (build or
    initialization included on both sides), the time loops' ratio, and the
    master's iterations per step. Hard target: whole-run ratio <= 1.5.
 
@@ -285,11 +285,12 @@ def print_peak_memory(peak_mib):
 # -- 5. co-simulation ---------------------------------------------------------------------------
 
 COSIM_TARGET_RATIO = 1.5
+COSIM_PAIRS = 5  # the ratio of one pair moves by +-0.15 on this machine; the median of five is steadier
 SCENARIO = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scenarios", "en50318_250kmh.ssd")
 
 
 def measure_cosim():
-    """Standalone and co-simulated runs in turns (the machine's speed drifts), REPEATS pairs.
+    """Standalone and co-simulated runs in turns (the machine's speed drifts), COSIM_PAIRS pairs.
 
     Both sides whole: the standalone from its parameters (model build, static contact,
     time loop) and the co-simulation from the scenario (loading and instantiating the
@@ -300,7 +301,7 @@ def measure_cosim():
     import master
     master.simulate(SCENARIO, stop_time=0.05)
     pairs = []
-    for _ in range(REPEATS):
+    for _ in range(COSIM_PAIRS):
         start = time.perf_counter()
         standalone = simulate(catenary_defaults(), pantograph_parameters())
         standalone_whole = time.perf_counter() - start
@@ -322,7 +323,7 @@ def measure_cosim():
 
 def print_cosim(cosim):
     section(f"5. Co-simulated {SPEED_KMH:g} km/h run: FMUs through the master, against the standalone run "
-            f"({REPEATS} pairs, in turns)")
+            f"({COSIM_PAIRS} pairs, in turns)")
     pairs = cosim["pairs"]
     first = pairs[0]
     ratio = cosim["ratio"]

@@ -105,15 +105,15 @@ class Coupling:
         """Candidate input values from the current outputs of ``sources`` (all); the other
         links take ``others`` (default: the values last written)."""
         out = list(self.values if others is None else others)
+        transform = self._transform
         for s in (self._sources if sources is None else sources):
             refs, pairs = self._sources[s]
             current = self.slaves[s].getValues(refs)
             for i, pos in pairs:
-                value = current[pos]
-                if self._transform[i]:
+                out[i] = current[pos]
+                if transform[i]:
                     link = self.links[i]
-                    value = link.factor * value + link.offset
-                out[i] = value
+                    out[i] = link.factor * out[i] + link.offset
         return out
 
     def write(self, values: Sequence, targets: Sequence[int] | None = None) -> None:
@@ -167,8 +167,10 @@ def lagrange_weights(times: Sequence[float], target: float) -> list[float]:
     >>> cubic = lambda t: 2 - 3 * t + 40 * t ** 2 + 7e3 * t ** 3
     >>> abs(sum(wj * cubic(tj) for wj, tj in zip(w, [0.0, 0.001, 0.0025, 0.004])) - cubic(0.005)) < 1e-12
     True
-    >>> [round(x, 12) for x in lagrange_weights([1.0, 2.0, 3.0], 4.0)]   # even steps: 1, -3, 3
+    >>> [round(x, 12) for x in lagrange_weights([1.0, 2.0, 3.0], 4.0)]   # even steps: EVEN_STEP_WEIGHTS
     [1.0, -3.0, 3.0]
+    >>> all(lagrange_weights([0.0, 1.0, 2.0, 3.0][-n:], 4.0) == list(EVEN_STEP_WEIGHTS[n]) for n in (2, 3, 4))
+    True
     """
     weights = []
     for j, tj in enumerate(times):
@@ -178,6 +180,10 @@ def lagrange_weights(times: Sequence[float], target: float) -> list[float]:
                 w *= (target - tm) / (tj - tm)
         weights.append(w)
     return weights
+
+
+# lagrange_weights for evenly spaced points, by their number (oldest first): binomial coefficients
+EVEN_STEP_WEIGHTS = {2: (-1.0, 2.0), 3: (1.0, -3.0, 3.0), 4: (-1.0, 4.0, -6.0, 4.0)}
 
 
 class Rejected(Exception):
@@ -319,6 +325,8 @@ class Iterated(Algorithm):
                 if link.source is not None and position[link.source] >= position[link.target]}
         self.relaxed = [i for i in self.checked if links[i].type == "Real"
                         and (i in torn or not self.gauss_seidel)]
+        self._checked_real = [i for i in self.checked if links[i].type == "Real"]
+        self._checked_other = [i for i in self.checked if links[i].type != "Real"]
         self.extrapolated = [i for i, link in enumerate(links) if link.type == "Real"
                              and link.source is not None and (i in torn or not self.gauss_seidel)]
         # (time, values of the extrapolated inputs) at the last accepted communication points
@@ -363,46 +371,60 @@ class Iterated(Algorithm):
             history.append((t, [u[i] for i in self.extrapolated]))
         if len(history) == 1:
             return
-        weights = lagrange_weights([point for point, _ in history], target)
+        times = [point for point, _ in history]
+        step = target - times[-1]
+        if all(abs(b - a - step) <= 1e-9 * step for a, b in zip(times, times[1:])):
+            weights = EVEN_STEP_WEIGHTS[len(times)]
+        else:
+            weights = lagrange_weights(times, target)
         columns = zip(*(values for _, values in history))
         for i, column in zip(self.extrapolated, columns):
             u[i] = sum(map(mul, weights, column))
 
+    def converged(self, u: Sequence, y: Sequence) -> bool:
+        """The convergence test on the checked inputs (see the class docstring)."""
+        atol, rtol = self.settings.absolute_tolerance, self.settings.relative_tolerance
+        for i in self._checked_real:
+            if abs(y[i] - u[i]) > atol + rtol * abs(y[i]):
+                return False
+        return all(y[i] == u[i] for i in self._checked_other)
+
+    def worst(self, u: Sequence, y: Sequence) -> tuple[str | None, str]:
+        """The checked input furthest from converging, and how far (for the rejection's message)."""
+        atol, rtol = self.settings.absolute_tolerance, self.settings.relative_tolerance
+        links = self.coupling.links
+        worst_ratio, name, detail = -1.0, None, ""
+        for i in self._checked_real:
+            delta, bound = abs(y[i] - u[i]), atol + rtol * abs(y[i])
+            ratio = delta / bound if bound > 0 else (float("inf") if delta > 0 else 0.0)
+            if ratio > worst_ratio:
+                worst_ratio, name = ratio, links[i].target_name
+                detail = f"'{name}' changed by {delta:.3g} > tolerance {bound:.3g}"
+        for i in self._checked_other:
+            if y[i] != u[i] and worst_ratio < float("inf"):
+                worst_ratio, name = float("inf"), links[i].target_name
+                detail = f"'{name}' changed from {u[i]!r} to {y[i]!r}"
+        return name, detail
+
     def attempt(self, t, h, states):
         s = self.settings
-        atol, rtol = s.absolute_tolerance, s.relative_tolerance
-        links = self.coupling.links
         u = list(self.coupling.values)
         if s.extrapolation and self.extrapolated:
             self.extrapolate(u, t, t + h)
         omega = s.relaxation_factor
         r_prev = None
-        worst = (0.0, None, 0.0, 0.0)
         for k in range(1, s.max_iterations + 1):
             if k > 1:
                 self.restore(states, t)
             u = self.sweep(t, h, u)
             y = self.coupling.read(self._sources_after_sweep, u)
-            converged = True
-            worst = (0.0, None, 0.0, 0.0)
-            for i in self.checked:
-                if links[i].type == "Real":
-                    delta = abs(y[i] - u[i])
-                    bound = atol + rtol * abs(y[i])
-                    if delta > bound:
-                        converged = False
-                        ratio = delta / bound if bound > 0 else float("inf")
-                        if ratio > worst[0]:
-                            worst = (ratio, links[i].target_name, delta, bound)
-                elif y[i] != u[i]:
-                    converged = False
-                    if worst[1] is None:
-                        worst = (float("inf"), links[i].target_name, y[i], u[i])
-            if converged:
+            if self.converged(u, y):
                 self.coupling.accept(y)
                 if s.extrapolation:
                     self.history.append((t + h, [y[i] for i in self.extrapolated]))
                 return k
+            if k == s.max_iterations:
+                break
             r = [y[i] - u[i] for i in self.relaxed]
             if self.aitken and r_prev is not None:
                 dr = [a - b for a, b in zip(r, r_prev)]
@@ -416,11 +438,7 @@ class Iterated(Algorithm):
             for j, i in enumerate(self.relaxed):
                 u_next[i] = u[i] + omega * r[j]
             u = u_next
-        _ratio, name, delta, bound = worst
-        if isinstance(delta, float) and isinstance(bound, float):
-            detail = f"'{name}' changed by {delta:.3g} > tolerance {bound:.3g}"
-        else:
-            detail = f"'{name}' changed from {bound!r} to {delta!r}"
+        name, detail = self.worst(u, y)
         raise Rejected(f"no convergence within {s.max_iterations} iterations at t={t:.9g}, "
                        f"h={h:.6g}: {detail}", component=name.split(".")[0] if name else None,
                        iterations=s.max_iterations)

@@ -498,9 +498,12 @@ def _make_base(pythonfmu: ModuleType) -> type:
             self.list_lengths: dict[str, int] = {}     # list parameters flattened to name[1..n]
             self._dirty = True
             self._warned: set[str] = set()
-            self.output_values: list = []  # each Real output's value at its value reference (None elsewhere)
+            # each Real input's and output's value at its value reference (None elsewhere): what
+            # getReal reads while stepping; inputs are also in ``values``, by name
+            self.real_values: list = []
             self._real_output_vrs: list[int] = []
             self._real_inputs: dict[int, str] = {}                 # value reference -> name
+            self._input_vr: dict[str, int] = {}                    # name -> value reference
             self._parameters_saved: dict | None = None              # see _parameters_for_state
 
         # -- declaring variables -----------------------------------------------------------------------
@@ -514,26 +517,31 @@ def _make_base(pythonfmu: ModuleType) -> type:
                             setter=lambda v: self._set_input(name, v))
             self.register_variable(variable, nested=False)
             self._real_inputs[variable.value_reference] = name
+            self._input_vr[name] = variable.value_reference
+            self._table_slot(variable.value_reference, float(start))
             self._meta(name, unit_of(name))
 
         def add_real_output(self, name: str, description: str, depends_on: Iterable[str] = ()) -> int:
-            """A Real output whose value the model writes to ``output_values[vr]``; returns vr.
+            """A Real output whose value the model writes to ``real_values[vr]``; returns vr.
 
             Read at every step, so ``get_real`` takes them straight from that list."""
             reference: list[int] = []
             variable = Real(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated,
                             description=description,
-                            getter=lambda: self._output(lambda: self.output_values[reference[0]]))
+                            getter=lambda: self._output(lambda: self.real_values[reference[0]]))
             self.register_variable(variable, nested=False)
             vr = variable.value_reference
             reference.append(vr)
-            table = self.output_values
-            table.extend([None] * (vr + 1 - len(table)))
-            table[vr] = 0.0
+            self._table_slot(vr, 0.0)
             self._real_output_vrs.append(vr)
             self._meta(name, unit_of(name))
             self.initial_dependencies[name] = list(depends_on)
             return vr
+
+        def _table_slot(self, vr: int, value: float) -> None:
+            table = self.real_values
+            table.extend([None] * (vr + 1 - len(table)))
+            table[vr] = value
 
         def add_discrete_output(self, name: str, getter: Callable[[], Any], description: str, kind=Integer,
                                 depends_on: Iterable[str] = ()) -> None:
@@ -546,11 +554,11 @@ def _make_base(pythonfmu: ModuleType) -> type:
 
         def saved_outputs(self) -> list[float]:
             """The Real outputs' values, for ``capture``."""
-            return [self.output_values[vr] for vr in self._real_output_vrs]
+            return [self.real_values[vr] for vr in self._real_output_vrs]
 
         def restore_outputs(self, values: list[float]) -> None:
             for vr, value in zip(self._real_output_vrs, values):
-                self.output_values[vr] = value
+                self.real_values[vr] = value
 
         def add_calculated_parameter(self, name: str, getter: Callable[[], int], description: str,
                                      depends_on: Iterable[str] = ()) -> None:
@@ -643,7 +651,7 @@ def _make_base(pythonfmu: ModuleType) -> type:
 
         # -- setting values ----------------------------------------------------------------------------
         def _set_input(self, name: str, value) -> None:
-            self.values[name] = float(value)
+            self.values[name] = self.real_values[self._input_vr[name]] = float(value)
             self._dirty = True
 
         def _set_parameter(self, name: str, value) -> None:
@@ -738,8 +746,8 @@ def _make_base(pythonfmu: ModuleType) -> type:
             return self._guard("terminate", run)
 
         def get_real(self, vrs):
-            if self.phase == STEPPING:  # Real outputs only, read at every step: straight from the table
-                table = self.output_values
+            if self.phase == STEPPING:  # Real inputs and outputs, read at every step: straight from the table
+                table = self.real_values
                 try:
                     values = [table[vr] for vr in vrs]
                 except IndexError:
@@ -800,7 +808,8 @@ def _make_base(pythonfmu: ModuleType) -> type:
                         parameters is not self._parameters_saved and parameters != self._parameters_for_state()):
                     self._fixed_parameters = None
                 self.values.update(parameters)
-                self.values.update(state["inputs"])
+                for name, value in state["inputs"].items():
+                    self._set_input(name, value)
                 self._parameters_saved = parameters
                 self.time, self.start_time, self.phase = state["time"], state["start_time"], state["phase"]
                 self._dirty = state["dirty"]

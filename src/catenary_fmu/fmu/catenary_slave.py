@@ -165,7 +165,7 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
         return head
 
     def _publish(self, displacement, x, force, wire, uplift, lateral, iterations) -> None:
-        values, vr = self.output_values, self.vr
+        values, vr = self.real_values, self.vr
         values[vr["contact_force_N"]] = float(force)
         values[vr["wire_height_m"]] = float(wire)
         values[vr["uplift_m"]] = float(uplift)

@@ -106,7 +106,7 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
     def _publish(self, t: float) -> None:
         s, p = self.state, self.p
         speed = p["run.speed_kmh"] / 3.6
-        values, vr = self.output_values, self.vr
+        values, vr = self.real_values, self.vr
         values[vr["head_height_m"]] = float(s.position[0])
         values[vr["head_velocity_m_per_s"]] = float(s.velocity[0])
         values[vr["frame_height_m"]] = float(s.position[1])
