@@ -190,9 +190,9 @@ class CatenaryDynamics:
         """Advance ``state`` by one time step with the pantograph at ``x_contact`` at the step end.
 
         Stepping the same ``state`` again (a co-simulation master iterating at frozen
-        time restores it and retries with another head position) reuses its linear
-        prediction: only the contact and dropper resolution is redone, with the same
-        result as a full step.
+        time restores it and retries with another head position) reuses its predictor and
+        right-hand side: one solve and the contact and dropper resolution are redone, with
+        the same result as a full step.
         """
         s, st = self.scheme, self.structure
         d0, d_pred, v_pred = self._prediction(state)
@@ -229,24 +229,23 @@ class CatenaryDynamics:
     def _prediction(self, state: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """d₀ (the step end with every dropper linear and no contact; a new array), d̃ and ṽ.
 
-        The last state's prediction is kept, recognised by the identity of its arrays
-        (never written to, see :class:`State`) and the equality of its scalars; d̃ and ṽ
-        stay in the work buffers, which only the next new prediction overwrites.
+        The predictor and right-hand side of the last state stepped from stay in the work
+        buffers (only the next new prediction overwrites them); that state is recognised by
+        the identity of its arrays (never written to, see :class:`State`) and the equality
+        of its scalars, and stepping it again costs one solve.
         """
         key = (state.displacement, state.velocity, state.acceleration, state.slack, state.slack_correction)
         scalars = (state.time, state.contact_force, state.contact_position)
         d_pred, v_pred, work, rhs = self._work
         cached = self._last_prediction
-        if cached is not None and cached[1] == scalars and all(a is b for a, b in zip(cached[0], key)):
-            return cached[2].copy(), d_pred, v_pred
-        s = self.scheme
-        load_old = self._nonlinear_force(state) + self.load if s.alpha_f else self.load
-        kernels.predict_rhs(state.displacement, state.velocity, state.acceleration, self.load, load_old,
-                            self._coefficients, *self._matrices, d_pred, v_pred, work, rhs)
-        d0 = solve(self.factor, rhs)
+        if not (cached is not None and cached[1] == scalars and all(a is b for a, b in zip(cached[0], key))):
+            s = self.scheme
+            load_old = self._nonlinear_force(state) + self.load if s.alpha_f else self.load
+            kernels.predict_rhs(state.displacement, state.velocity, state.acceleration, self.load, load_old,
+                                self._coefficients, *self._matrices, d_pred, v_pred, work, rhs)
+            self._last_prediction = (key, scalars)
         self.n_solves += 1
-        self._last_prediction = (key, scalars, d0.copy())
-        return d0, d_pred, v_pred
+        return solve(self.factor, rhs), d_pred, v_pred
 
     def _nonlinear_force(self, state: State) -> np.ndarray:
         """Slack-dropper corrections and contact force acting at the start of the step."""
