@@ -232,15 +232,36 @@ def test_step_rejection_halves_the_step_and_grows_back(fmus, tmp_path):
         assert summary.results.column("L.n_steps")[-1] == summary.steps
 
 
-def test_rejected_steps_do_not_change_the_result(fmus, tmp_path):
-    """A rolled-back attempt leaves no trace: same answer as running at the small step
-    from the start of the window."""
+def test_predictor_over_uneven_steps_keeps_the_fixed_point(fmus, tmp_path):
+    """Rejections halve the step and growth doubles it back: the predictor's points are
+    unevenly spaced there (Lagrange weights, not the even-step ones) and the iteration still
+    lands on the same fixed point as without a predictor."""
+    path = oscillator_ssd(tmp_path, fmus, stop=0.5, settings={"stepSize": "0.01"},
+                          limiter={"max_step": 0.0025, "refuse_from": 0.2, "refuse_until": 0.3})
+    runs = {}
+    for extrapolation in (0, 3):
+        summary = master.simulate(path, settings={"algorithm": "iterated", "order": "B A L",
+                                                  "extrapolation": extrapolation, **TIGHT})
+        assert summary.complete and summary.rejected_steps > 0
+        runs[extrapolation] = summary
+    t0, t3 = runs[0].results.column("time"), runs[3].results.column("time")
+    assert t0 == t3 and len(set(np.round(np.diff(t3), 9))) >= 3  # 10, 5 and 2.5 ms steps
+    assert np.max(np.abs(np.array(runs[0].results.column("A.x")) - runs[3].results.column("A.x"))) < 1e-9
+    assert runs[3].iterations < runs[0].iterations
+
+
+@pytest.mark.parametrize("extrapolation", [0, 3])
+def test_rejected_steps_do_not_change_the_result(fmus, tmp_path, extrapolation):
+    """A rolled-back attempt leaves no trace (nor in the predictor's history): same answer as
+    running at the small step from the start of the window."""
     plain = oscillator_ssd(tmp_path / "plain", fmus, stop=0.3, settings={"stepSize": "0.01"},
                            limiter={})
     picky = oscillator_ssd(tmp_path / "picky", fmus, stop=0.3, settings={"stepSize": "0.01"},
                            limiter={"max_step": 0.005, "refuse_from": 0.0})
-    a = master.simulate(plain, settings={"algorithm": "iterated", "step_size": 0.005})
-    b = master.simulate(picky, settings={"algorithm": "iterated", "max_step_size": 0.01})
+    a = master.simulate(plain, settings={"algorithm": "iterated", "step_size": 0.005,
+                                         "extrapolation": extrapolation})
+    b = master.simulate(picky, settings={"algorithm": "iterated", "max_step_size": 0.01,
+                                         "extrapolation": extrapolation})
     assert b.rejected_steps > 0
     assert a.results.column("time") == pytest.approx(b.results.column("time"))
     assert a.results.column("A.x") == pytest.approx(b.results.column("A.x"), abs=1e-12)
