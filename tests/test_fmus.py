@@ -218,6 +218,40 @@ def test_slow_run_stays_near_the_static_force(fmus):
     pan.close()
 
 
+def test_pantograph_external_forces_and_moving_base(fmus):
+    """The interface for the vehicle and the force tables: a base raised by 1 cm lifts the pantograph
+    at rest by 1 cm; a constant head force and frame force, held with the contact force fixed,
+    settle at the static solution K q = (f_h - F, F0 + f_f); a base moving at constant speed is
+    followed at that speed once the transient has died out (the damped system's steady state)."""
+    from pantograph_fmu.lumped import LumpedPantograph
+    from pantograph_fmu.parameters import default_parameters
+
+    model = LumpedPantograph.from_parameters(default_parameters())
+    force = 100.0
+    plain, raised = Instance(fmus, "Pantograph", name="plain"), Instance(fmus, "Pantograph", name="raised")
+    plain.initialize({"contact_force_N": force})
+    raised.initialize({"contact_force_N": force, "base_height_m": 0.01})
+    for inst in (plain, raised):
+        inst.fmu.exitInitializationMode()
+    assert raised.get("head_height_m") - plain.get("head_height_m") == pytest.approx(0.01, abs=1e-12)
+    assert raised.get("frame_height_m") - plain.get("frame_height_m") == pytest.approx(0.01, abs=1e-12)
+
+    plain.set({"head_force_N": 5.0, "frame_force_N": -3.0})
+    for _ in range(20000):  # 20 s: the slowest mode (frame on k2 = 50 N/m, c2) has decayed
+        plain.step()
+    expected = model.static_position(force, model.external_load(head_force=5.0, frame_force=-3.0))
+    assert [plain.get("head_height_m"), plain.get("frame_height_m")] == pytest.approx(expected.tolist(), abs=1e-6)
+
+    speed = 0.02  # m/s
+    for _ in range(20000):
+        raised.set({"base_height_m": 0.01 + speed * (raised.t + H), "base_velocity_m_per_s": speed})
+        raised.step()
+    assert raised.get("frame_velocity_m_per_s") == pytest.approx(speed, rel=1e-3)
+    assert raised.get("head_velocity_m_per_s") == pytest.approx(speed, rel=1e-3)
+    for inst in (plain, raised):
+        inst.close()
+
+
 @pytest.mark.parametrize("serialized", [False, True])
 def test_fmu_state_round_trip_is_bit_identical(pair, serialized):
     cat, pan = pair

@@ -104,6 +104,27 @@ def test_tabulated_pantograph_step_equals_the_reference_integrator(pantograph_pa
     assert compliance > 0 and head == free[0]
 
 
+@pytest.mark.parametrize("integrator", ["hht", "houbolt", "newmark"])
+def test_tabulated_pantograph_step_with_external_loads_equals_the_reference_integrator(pantograph_params, integrator):
+    """External head/frame forces and base motion enter at the step start (HHT's α-weighted old load)
+    and at its end, as the contact force does."""
+    model = LumpedPantograph.from_parameters(pantograph_params)
+    pan = PantographDynamics(model, GeneralizedAlpha.named(integrator, 1e-3))
+    old = model.external_load(head_force=2.0, frame_force=-1.0, base_height=0.004, base_velocity=0.05)
+    new = model.external_load(head_force=2.5, frame_force=-0.5, base_height=0.0041, base_velocity=0.06)
+    state = pan.state_at_rest(100.0)
+    state.velocity[:] = [0.3, -0.1]
+    state.external = old
+    stepped = pan.step(state, 95.0, new)
+    reference = pan._reference_step(state.vector(), 100.0, 95.0, old_extra=old, new_extra=new)
+    assert np.allclose(stepped.position, reference[:2], rtol=1e-13)
+    assert np.allclose(stepped.velocity, reference[2:4], rtol=1e-10)
+    assert stepped.external is new
+    plain = state.copy()
+    plain.external = None
+    assert not np.allclose(pan.step(plain, 95.0).position, stepped.position, rtol=1e-9)  # the loads are felt
+
+
 def test_pantograph_static_contact_force_is_uplift_minus_frame_spring(pantograph_params):
     model = LumpedPantograph.from_parameters(pantograph_params)
     force, q = model.static_contact(wire_height=0.05, wire_compliance=1 / 2000.0, contact_stiffness=50000.0)

@@ -2,10 +2,13 @@
 
 Unknowns q = (z_head, z_frame), upwards, from the nominal contact-wire height.
 The static uplift F0 acts on the frame, the contact force (compression positive)
-pushes the head down:
+pushes the head down; external forces f_h on the head and f_f on the frame
+(aerodynamics, say; upwards positive) and the vertical motion z_b of the base
+the frame's spring and damper stand on (the vehicle roof, 0 at rest) enter the
+load:
 
-    m1 z1'' = -k1 (z1 - z2) - c1 (z1' - z2') - F_c
-    m2 z2'' =  k1 (z1 - z2) + c1 (z1' - z2') - k2 z2 - c2 z2' + F0
+    m1 z1'' = -k1 (z1 - z2) - c1 (z1' - z2') - F_c + f_h
+    m2 z2'' =  k1 (z1 - z2) + c1 (z1' - z2') - k2 (z2 - z_b) - c2 (z2' - z_b') + F0 + f_f
 
 >>> p = LumpedPantograph(7.2, 15.0, 4200.0, 50.0, 10.0, 90.0, 120.0)
 >>> q = p.static_position(contact_force=120.0 - 50.0 * 0.04)
@@ -46,9 +49,28 @@ class LumpedPantograph:
     def load(self, contact_force: float) -> np.ndarray:
         return np.array([-contact_force, self.uplift_force])
 
-    def static_position(self, contact_force: float) -> np.ndarray:
+    def external_load(self, head_force: float = 0.0, frame_force: float = 0.0, base_height: float = 0.0,
+                      base_velocity: float = 0.0) -> np.ndarray:
+        """The load of the external forces and the base motion, (on the head, on the frame) [N].
+
+        >>> p = LumpedPantograph(7.2, 15.0, 4200.0, 50.0, 10.0, 90.0, 120.0)
+        >>> p.external_load(head_force=3.0, base_height=0.01, base_velocity=0.1).tolist()
+        [3.0, 9.5]
+        """
+        return np.array([head_force, frame_force + self.frame_stiffness * base_height
+                         + self.frame_damping * base_velocity])
+
+    def static_position(self, contact_force: float, external: np.ndarray | None = None) -> np.ndarray:
+        """At rest under the contact force (and ``external_load(...)``, if given).
+
+        >>> p = LumpedPantograph(7.2, 15.0, 4200.0, 50.0, 10.0, 90.0, 120.0)
+        >>> raised = p.static_position(118.0, p.external_load(base_height=0.01)) - p.static_position(118.0)
+        >>> [round(float(x), 12) for x in raised]     # a raised base lifts the whole pantograph
+        [0.01, 0.01]
+        """
         _, _, k = self.matrices()
-        return np.linalg.solve(k, self.load(contact_force))
+        load = self.load(contact_force) if external is None else self.load(contact_force) + external
+        return np.linalg.solve(k, load)
 
     def static_contact(self, wire_height: float, wire_compliance: float, contact_stiffness: float):
         """Static contact with a wire of height ``wire_height`` (no load) and compliance [m/N].
@@ -74,10 +96,11 @@ class PantographState:
     acceleration: np.ndarray   # [m/s²]
     contact_force: float       # [N]
     packed: np.ndarray | None = None  # (position, velocity, acceleration) if the three are views of it
+    external: np.ndarray | None = None  # external_load at this time (None: none)
 
     def copy(self) -> "PantographState":
         return PantographState(self.position.copy(), self.velocity.copy(), self.acceleration.copy(),
-                               self.contact_force)
+                               self.contact_force, external=None if self.external is None else self.external.copy())
 
     def vector(self) -> np.ndarray:
         if self.packed is not None:
@@ -103,13 +126,20 @@ class PantographDynamics:
         self._transition = np.column_stack([self._reference_step(e, 0.0, 0.0) - self._constant for e in np.eye(6)])
         self._per_old_force = self._reference_step(zero, 1.0, 0.0) - self._constant
         self._per_new_force = self._reference_step(zero, 0.0, 1.0) - self._constant
+        # responses to unit external loads on the head and on the frame, at the step start and end
+        units = np.eye(2)
+        self._per_old_external = np.column_stack([self._reference_step(zero, 0.0, 0.0, old_extra=e) - self._constant
+                                                  for e in units])
+        self._per_new_external = np.column_stack([self._reference_step(zero, 0.0, 0.0, new_extra=e) - self._constant
+                                                  for e in units])
 
-    def _reference_step(self, state: np.ndarray, old_force: float, new_force: float) -> np.ndarray:
+    def _reference_step(self, state: np.ndarray, old_force: float, new_force: float,
+                        old_extra: np.ndarray | float = 0.0, new_extra: np.ndarray | float = 0.0) -> np.ndarray:
         s = self.scheme
         q, v, a = state[:2], state[2:4], state[4:]
         q_pred, v_pred = s.predict(q, v, a)
         r = s.rhs(self.m.__matmul__, self.c.__matmul__, self.k.__matmul__, q, v, a, q_pred, v_pred,
-                  self.model.load(new_force), self.model.load(old_force))
+                  self.model.load(new_force) + new_extra, self.model.load(old_force) + old_extra)
         q1 = self._k_eff_inv @ r
         v1, a1 = s.correct(q1, q_pred, v_pred)
         return np.concatenate([q1, v1, a1])
@@ -117,19 +147,26 @@ class PantographDynamics:
     def state_at_rest(self, contact_force: float) -> PantographState:
         return PantographState(self.model.static_position(contact_force), np.zeros(2), np.zeros(2), contact_force)
 
-    def free_step(self, state: PantographState) -> np.ndarray:
-        """The state at the step end (positions, velocities, accelerations) without the new contact force."""
-        return self._transition @ state.vector() + self._per_old_force * state.contact_force + self._constant
+    def free_step(self, state: PantographState, external: np.ndarray | None = None) -> np.ndarray:
+        """The state at the step end (positions, velocities, accelerations) without the new contact
+        force; ``external``: the external load at the step end (None: none)."""
+        free = self._transition @ state.vector() + self._per_old_force * state.contact_force + self._constant
+        if state.external is not None:
+            free += self._per_old_external @ state.external
+        if external is not None:
+            free += self._per_new_external @ external
+        return free
 
     def predict_head(self, state: PantographState) -> tuple[float, float, np.ndarray]:
         """Head position at the step end without contact force, its compliance [m/N], and the free step."""
         free = self.free_step(state)
         return float(free[0]), float(-self._per_new_force[0]), free
 
-    def finish(self, free: np.ndarray, contact_force: float) -> PantographState:
+    def finish(self, free: np.ndarray, contact_force: float, external: np.ndarray | None = None) -> PantographState:
         new = free + self._per_new_force * contact_force
-        return PantographState(new[:2], new[2:4], new[4:], contact_force, new)
+        return PantographState(new[:2], new[2:4], new[4:], contact_force, new, external)
 
-    def step(self, state: PantographState, contact_force: float) -> PantographState:
-        """One step with the contact force at its end given."""
-        return self.finish(self.free_step(state), contact_force)
+    def step(self, state: PantographState, contact_force: float,
+             external: np.ndarray | None = None) -> PantographState:
+        """One step with the contact force (and the external load, if any) at its end given."""
+        return self.finish(self.free_step(state, external), contact_force, external)

@@ -43,8 +43,19 @@ def _support():
 _fmislave = _support()
 _pythonfmu = _fmislave.pythonfmu_for(Path(__file__).resolve().parent, BUNDLE_ID)
 
-_STATIC = ["contact_force_N", "head.stiffness_N_per_m", "frame.stiffness_N_per_m", "uplift.static_force_N",
-           "initial.use_contact_force_input", "initial.contact_force_N"]
+# Inputs for the multibody pantograph and rail vehicle to come (and force tables): external vertical
+# forces on head and frame, and the base the frame stands on moving with the vehicle roof.
+_EXTERNAL = {
+    "head_force_N": "external vertical force on the head (aerodynamic uplift, say) at the END of the step, upwards "
+                    "positive",
+    "frame_force_N": "external vertical force on the frame at the END of the step, upwards positive",
+    "base_height_m": "vertical displacement of the base (vehicle roof) at the END of the step, upwards from its rest "
+                     "position; the frame spring and damper stand on it",
+    "base_velocity_m_per_s": "vertical velocity of the base at the END of the step, upwards",
+}
+
+_STATIC = ["contact_force_N", *_EXTERNAL, "head.stiffness_N_per_m", "frame.stiffness_N_per_m",
+           "uplift.static_force_N", "initial.use_contact_force_input", "initial.contact_force_N"]
 
 
 class Pantograph(_fmislave.slave_base(_pythonfmu)):
@@ -68,6 +79,8 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
                        "Its value at exitInitializationMode sets the initial state, at rest under that force, unless "
                        "initial.use_contact_force_input is false; the start value is the static contact force "
                        "against a rigid wire at the nominal height, F0 k1/(k1+k2), for the default parameters")
+        for name, text in _EXTERNAL.items():
+            self.add_input(name, 0.0, text + " (0 when not connected)")
         outputs = [
             ("head_height_m", "head height, upwards from the nominal contact-wire height", _STATIC),
             ("head_velocity_m_per_s", "head velocity, upwards", []),
@@ -103,6 +116,16 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
             raise _fmislave.SlaveError(f"contact_force_N = {force!r} is not a finite number")
         return force
 
+    def _external(self):
+        """The external load of the inputs (None when they are all zero, the EN 50318 case)."""
+        values = [self.values[name] for name in _EXTERNAL]
+        if not any(values):
+            return None
+        for name, value in zip(_EXTERNAL, values):
+            if not math.isfinite(value):
+                raise _fmislave.SlaveError(f"{name} = {value!r} is not a finite number")
+        return self.model.external_load(*values)
+
     def _publish(self, t: float) -> None:
         s, p = self.state, self.p
         speed = p["run.speed_kmh"] / 3.6
@@ -118,7 +141,9 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
         import numpy as np  # (a requirement of the bundle, checked when prepare() imported the model)
 
         force = self._force() if self.p["initial.use_contact_force_input"] else self.p["initial.contact_force_N"]
-        return self.lumped.PantographState(self.model.static_position(force), np.zeros(2), np.zeros(2), force)
+        external = self._external()
+        return self.lumped.PantographState(self.model.static_position(force, external), np.zeros(2), np.zeros(2),
+                                           force, external=external)
 
     # -- BundledSlave ----------------------------------------------------------------------------
     def initial_outputs(self) -> None:
@@ -134,7 +159,7 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
                   f"{self.state.position[0]:.6f} m")
 
     def advance(self, t: float, h: float) -> None:
-        self.state = self.stepper(h).step(self.state, self._force())
+        self.state = self.stepper(h).step(self.state, self._force(), self._external())
         self._publish(t + h)
 
     def capture(self) -> dict:
@@ -142,7 +167,7 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
         # so the saved state may share them.
         s = self.state
         return {"position": s.position, "velocity": s.velocity, "acceleration": s.acceleration,
-                "contact_force": float(s.contact_force), "outputs": self.saved_outputs()}
+                "contact_force": float(s.contact_force), "external": s.external, "outputs": self.saved_outputs()}
 
     def restore(self, state) -> None:
         if state is None:
@@ -150,5 +175,5 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
             return
         self.prepare()
         self.state = self.lumped.PantographState(state["position"], state["velocity"], state["acceleration"],
-                                                 state["contact_force"])
+                                                 state["contact_force"], external=state["external"])
         self.restore_outputs(state["outputs"])
