@@ -242,23 +242,17 @@ def _setting_value(attr: str, kind: str, value: Any, *, origin: str, file=None):
         if text not in choices:
             fail(f"expected one of {', '.join(choices)}")
         return text
-    if kind == "degree":
+    if kind in ("count", "degree"):
         try:
             number = int(str(value).strip()) if isinstance(value, str) else int(value)
         except (TypeError, ValueError):
-            fail("expected 0, 1, 2 or 3")
-        if number not in EXTRAPOLATION_DEGREES or (isinstance(value, float) and value != number):
-            fail("expected 0, 1, 2 or 3")
-        return number
-    if kind == "count":
-        try:
-            number = int(str(value).strip()) if isinstance(value, str) else int(value)
-        except (TypeError, ValueError):
+            number = None
+        if number is None or (isinstance(value, float) and value != number):
             fail("expected an integer")
-        if isinstance(value, float) and value != number:
-            fail("expected an integer")
-        if number < 1:
+        if kind == "count" and number < 1:
             fail("must be at least 1")
+        if kind == "degree" and number not in EXTRAPOLATION_DEGREES:
+            fail(f"expected one of {', '.join(map(str, EXTRAPOLATION_DEGREES))}")
         return number
     try:
         number = float(value)
