@@ -84,7 +84,9 @@ def lowpass(force, time_step_s: float, cutoff_hz: float = CUTOFF_HZ) -> np.ndarr
     return signal.sosfiltfilt(sos, np.asarray(force, dtype=float))
 
 
-SECTION_SLACK_M = 1e-6  # far below a sample's spacing (0.07–0.08 m at 1 ms), far above round-off
+# Positions within this of an end of the analysed section count as inside (both ends are):
+# far below a sample's spacing (0.07–0.08 m at 1 ms), far above round-off.
+SECTION_SLACK_M = 1e-6
 
 
 def analysed_section(n_spans: int, span_length: float) -> tuple[float, float]:
@@ -114,8 +116,7 @@ def supports_in_section(result) -> list[int]:
     [4, 5, 6]
     """
     x0, x1 = analysed_section(result.n_spans, result.span_length_m)
-    # Half a millimetre of slack so that float support positions at the section ends still count.
-    return [k for k, x in enumerate(result.support_positions_m) if x0 - 5e-4 <= x <= x1 + 5e-4]
+    return [k for k, x in enumerate(result.support_positions_m) if x0 - SECTION_SLACK_M <= x <= x1 + SECTION_SLACK_M]
 
 
 def statistics(result) -> dict[str, float]:
@@ -136,8 +137,7 @@ def statistics(result) -> dict[str, float]:
     history = result.history
     x0, x1 = analysed_section(result.n_spans, result.span_length_m)
     position = history["position_m"].to_numpy()
-    # Both ends count, also for a sample that round-off puts a hair outside (positions are
-    # x0 + v·t in one solver and summed steps in another): SECTION_SLACK_M.
+    # (positions are x0 + v·t in one solver and summed steps in another)
     inside = (position >= x0 - SECTION_SLACK_M) & (position <= x1 + SECTION_SLACK_M)
     if not inside.any():
         raise ValueError(f"the run has no samples in the analysed section {x0:g}–{x1:g} m")
