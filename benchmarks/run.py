@@ -16,7 +16,7 @@ Sections:
    Hard target: below 1024 MiB.
 5. The same run co-simulated: ``scenarios/en50318_250kmh.ssd`` through the
    FMUs (``fmus/``, built by ``make fmus``) and the master, in turns with the
-   standalone run (5 pairs): the median ratio of the whole runs (build or
+   standalone run (9 pairs): the median ratio of the whole runs (build or
    initialization included on both sides), the time loops' ratio, and the
    master's iterations per step. Hard target: whole-run ratio <= 1.5.
 
@@ -285,7 +285,7 @@ def print_peak_memory(peak_mib):
 # -- 5. co-simulation ---------------------------------------------------------------------------
 
 COSIM_TARGET_RATIO = 1.5
-COSIM_PAIRS = 5  # the ratio of one pair moves by +-0.15 on this machine; the median of five is steadier
+COSIM_PAIRS = 9  # the ratio of one pair moves by +-0.15 on this machine; the median of nine is steadier
 SCENARIO = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scenarios", "en50318_250kmh.ssd")
 
 
@@ -311,7 +311,8 @@ def measure_cosim():
                       "cosim_loop_s": summary.wall_time_s - summary.initialization_time_s,
                       "steps": summary.steps, "standalone_steps": standalone.steps,
                       "iterations_mean": summary.iterations_per_step_mean,
-                      "iterations_max": summary.iterations_per_step_max, "rejected": summary.rejected_steps})
+                      "iterations_max": summary.iterations_per_step_max, "rejected": summary.rejected_steps,
+                      "replayed": summary.replayed_steps})
     return {
         "pairs": pairs,
         "ratio": statistics.median(p["cosim_s"] / p["standalone_s"] for p in pairs),
@@ -340,7 +341,7 @@ def print_cosim(cosim):
                                       f"{first['cosim_loop_s'] / first['steps'] * 1e6:.0f} us, standalone "
                                       f"{first['standalone_loop_s'] / first['standalone_steps'] * 1e6:.0f} us)"),
            ("iterations per step", f"{first['iterations_mean']:8.3f} mean, {first['iterations_max']} max, "
-                                   f"{first['rejected']} rejected steps")])
+                                   f"{first['rejected']} rejected steps, {first['replayed']} replayed")])
     return ratio
 
 

@@ -60,6 +60,21 @@ def test_scenario_tolerance_bounds_the_coupling_error(project_tree, tmp_path, st
     assert report["iterations_per_step"]["mean"] < 1.3
 
 
+def test_checkpoints_with_replay_leave_the_run_bit_identical(project_tree):
+    """The scenarios save the FMU states every 10th step; with a tolerance that makes one step
+    in five iterate, every such step replays the accepted steps since its checkpoint, and the
+    run is the same to the last bit as with a state saved at every step."""
+    import master
+    scenario = project_tree / "scenarios" / "en50318_300kmh.ssd"
+    runs = [master.simulate(scenario, stop_time=0.3, settings={"absolute_tolerance": 3e-7,
+                                                                "checkpoint_interval": interval})
+            for interval in (1, 10)]
+    every, sparse = runs
+    assert 1.05 < every.iterations_per_step_mean < 1.5
+    assert every.replayed_steps == 0 < sparse.replayed_steps
+    assert every.results.columns == sparse.results.columns and every.results.rows == sparse.results.rows
+
+
 def test_run_writes_results_as_it_goes_and_a_summary(project_tree, tmp_path, capsys):
     code = main(["run", str(project_tree / "scenarios" / "en50318_300kmh.ssd"), "--stop-time", "0.05",
                  "--out", str(tmp_path), "--no-progress"])

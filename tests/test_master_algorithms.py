@@ -267,6 +267,58 @@ def test_rejected_steps_do_not_change_the_result(fmus, tmp_path, extrapolation):
     assert a.results.column("A.x") == pytest.approx(b.results.column("A.x"), abs=1e-12)
 
 
+def count_state_saves(monkeypatch):
+    saves = []
+    original = master.fmi2.Slave.getFMUstate
+    monkeypatch.setattr(master.fmi2.Slave, "getFMUstate", lambda self: saves.append(self.name) or original(self))
+    return saves
+
+
+@pytest.mark.parametrize("algorithm", ["iterated", "gauss-seidel"])
+def test_checkpoints_with_replay_give_the_same_run(fmus, tmp_path, monkeypatch, algorithm):
+    """States saved every 7th step only: an undone attempt (an extra iteration, a rejected
+    step) restores the checkpoint and replays the accepted steps since; the run is the same
+    to the last bit as with a state saved at every step, with far fewer saves."""
+    path = oscillator_ssd(tmp_path, fmus, stop=2.0, settings={"stepSize": "0.01"},
+                          limiter={"max_step": 0.0025, "refuse_from": 1.2, "refuse_until": 1.25})
+    # a cubic predictor and a loose tolerance: most steps converge at once, some iterate
+    iterated = {"extrapolation": 3, "absolute_tolerance": 1e-6, "relative_tolerance": 0.0}
+    saves = count_state_saves(monkeypatch)
+    runs = {}
+    for interval in (1, 7):
+        saves.clear()
+        summary = master.simulate(path, settings={"algorithm": algorithm, "order": "B A L",
+                                                  "checkpoint_interval": interval,
+                                                  **(iterated if algorithm == "iterated" else {})})
+        assert summary.complete and summary.rejected_steps > 0
+        runs[interval] = (summary, len(saves))
+    (every, saves_every), (sparse, saves_sparse) = runs[1], runs[7]
+    if algorithm == "iterated":
+        assert 1.0 < every.iterations_per_step_mean < 1.5
+    assert every.results.columns == sparse.results.columns
+    assert every.results.rows == sparse.results.rows  # bit-identical
+    assert (every.steps, every.iterations, every.rejected_steps) == (sparse.steps, sparse.iterations,
+                                                                     sparse.rejected_steps)
+    assert every.replayed_steps == 0 < sparse.replayed_steps
+    assert saves_every == 3 * every.steps  # one per FMU per step (a retry starts from the same one)
+    assert saves_sparse < saves_every / 2
+    assert sparse.results.column("L.n_steps")[-1] == sparse.steps  # replays leave no trace either
+
+
+def test_a_slave_that_does_not_replay_identically_stops_the_run(fmus, tmp_path):
+    """B's restore is off by 1e-12 m: replaying from a checkpoint gives other outputs than the
+    accepted ones, so the run stops, naming B (with a state at every step it cannot be noticed)."""
+    path = oscillator_ssd(tmp_path, fmus, stop=2.0, settings={"stepSize": "0.01"},
+                          params_b={"restore_drift": 1e-12})
+    with pytest.raises(master.errors.SimulationError) as info:
+        master.simulate(path, settings={"algorithm": "iterated", "checkpoint_interval": 5, "extrapolation": 3,
+                                        "absolute_tolerance": 1e-6, "relative_tolerance": 0.0})
+    err = info.value
+    assert err.component == "B"
+    assert "component 'B' is not deterministic" in str(err) and 'checkpointInterval="1"' in str(err)
+    assert not err.summary.complete and err.summary.steps >= 1
+
+
 def test_a_step_refused_even_at_the_minimum_ends_the_run(fmus, tmp_path):
     path = oscillator_ssd(tmp_path, fmus, stop=1.0, settings={"stepSize": "0.01"},
                           limiter={"max_step": 1e-7, "refuse_from": 0.5})

@@ -279,6 +279,7 @@ def test_settings_errors(fmus, tmp_path):
              ({"algorithm": "newton"}, SettingsError, "algorithm='newton'"),
              ({"stepSize": "-1"}, SettingsError, "stepSize='-1': must be > 0"),
              ({"maxIterations": "many"}, SettingsError, "maxIterations='many'"),
+             ({"checkpointInterval": "0"}, SettingsError, "checkpointInterval='0': must be at least 1"),
              ({"order": "A C"}, UnknownComponentError, "order: unknown component 'C'"),
              ({"order": "A"}, SettingsError, "missing B"),
              ({"convergenceVariables": "A.x"}, UnknownConnectorError, "'A.x' is not a connected"),

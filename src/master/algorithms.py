@@ -22,10 +22,10 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from operator import mul
-from typing import Any, Sequence
+from operator import itemgetter, mul
+from typing import Any, Collection, Sequence
 
-from .errors import FMUError
+from .errors import FMUError, SimulationError
 from .fmi2 import Slave
 
 
@@ -71,9 +71,11 @@ class Coupling:
             self._sources[s] = (refs, pairs)
         # targets: slave -> (refs, [link indices])
         self._targets: dict[int, tuple[Any, list[int]]] = {}
+        self._pick: dict[int, Any] = {}  # target -> its links' entries of a value list, as a tuple
         for t in sorted({link.target for link in self.links}):
             idx = [i for i, link in enumerate(self.links) if link.target == t]
             self._targets[t] = (self.slaves[t].refs([self.links[i].variable for i in idx]), idx)
+            self._pick[t] = itemgetter(*idx) if len(idx) > 1 else (lambda values, i=idx[0]: (values[i],))
         self._feeds = {t: sorted({self.links[i].source for i in idx} - {None})
                        for t, (_r, idx) in self._targets.items()}
         self._transform = [link.type == "Real" and (link.factor != 1.0 or link.offset != 0.0)
@@ -96,8 +98,8 @@ class Coupling:
         """Take ``values`` as the coupling values without setting them yet: they reach the
         FMUs with the next write (the inputs of the next step), which then sets them."""
         current = self.values
-        for t, (_refs, idx) in self._targets.items():
-            if [values[i] for i in idx] != [current[i] for i in idx]:
+        for t, pick in self._pick.items():
+            if pick(values) != pick(current):
                 self._unknown.add(t)
         self.values = list(values)
 
@@ -124,8 +126,9 @@ class Coupling:
             if entry is None:
                 continue
             refs, idx = entry
-            chosen = [values[i] for i in idx]
-            if t not in self._unknown and chosen == [current[i] for i in idx]:
+            pick = self._pick[t]
+            chosen = pick(values)
+            if t not in self._unknown and chosen == pick(current):
                 continue
             self.slaves[t].setValues(refs, chosen)
             self._unknown.discard(t)
@@ -199,7 +202,18 @@ class Rejected(Exception):
 
 
 class Algorithm:
-    """Common part: save states at the step start, roll back on a recoverable failure."""
+    """Common part: FMU states saved as checkpoints, roll back on a recoverable failure.
+
+    With rollback, the FMUs' states are saved (``fmi2GetFMUstate``) at the start of a step
+    every ``checkpoint_interval`` steps (1: at every step). Undoing a step restores the
+    last checkpoint and, if it lies further back, *replays* the accepted steps since with
+    the inputs they were taken with (:meth:`rewind`), which brings deterministic FMUs back
+    to the step start bit for bit; the replayed coupling outputs are checked against those
+    accepted, so an FMU that does not continue identically from a restored state stops
+    the run with a message instead of changing the results. After a step that was undone
+    the next step saves again (iterating steps come in runs). Where the iteration
+    converges at once, a step is rarely undone, and most steps skip two FMI calls per FMU.
+    """
 
     name = "?"
 
@@ -212,45 +226,98 @@ class Algorithm:
         self.order = list(order) if order is not None else list(range(len(self.slaves)))
         # fmi2DoStep's flag: True only when no fmi2SetFMUstate can follow
         self.no_set_prior = not rollback
+        self.checkpoint_interval = settings.checkpoint_interval
+        self._checkpoint: list | None = None    # the FMUs' states at _checkpoint_time
+        self._checkpoint_time: float | None = None
+        self._replay: list[tuple[float, float, list]] = []  # accepted steps since: (t, h, inputs used)
+        self._start_values: list | None = None  # the coupling values at the start of the step under way
+        self._undone = False                    # rewound during the last step
+        self.replayed_steps = 0
 
     def step(self, t: float, h: float) -> int:
         """Take the step [t, t+h]; return the iterations it took, or raise Rejected."""
-        states = [s.getFMUstate() for s in self.slaves] if self.rollback else None
+        if not self.rollback:
+            return self.attempt(t, h)[0]
+        # a new checkpoint every checkpoint_interval steps, and after a step that had to be undone
+        # (the next one is likely to be undone too, and should not replay it)
+        if self._checkpoint is None or (self._replay and (self._undone or
+                                                          len(self._replay) >= self.checkpoint_interval)):
+            self.save(t)
+        self._undone = False
         inputs = list(self.coupling.values)
+        self._start_values = inputs
         try:
-            return self.attempt(t, h, states)
+            iterations, used = self.attempt(t, h)
         except Rejected:
-            self.restore(states, t, inputs)
+            self.rewind(t, inputs)
             raise
         except FMUError as err:
-            if states is None or not err.recoverable:
-                if states is not None and err.status == 4:  # fmi2Fatal: no more calls to it
-                    self.free(states, skip=err.component)
-                    states = None
+            if not err.recoverable:
+                if err.status == 4:  # fmi2Fatal: no more calls to it
+                    self.close(skip={err.component})
                 raise
-            self.restore(states, t, inputs)
+            self.rewind(t, inputs)
             note = ("; the FMU also reports fmi2Terminated"
                     if getattr(err, "terminated", False) else "")
             raise Rejected(f"{err} (h={h:.6g}){note}", component=err.component,
                            error=err) from None
-        finally:
-            if states is not None:
-                self.free(states)
+        self._replay.append((t, h, used))
+        return iterations
 
-    def attempt(self, t: float, h: float, states) -> int:  # pragma: no cover - abstract
+    def attempt(self, t: float, h: float) -> tuple[int, list]:  # pragma: no cover - abstract
+        """Take the step once (or iterate it): (iterations, the inputs of the accepted sweep)."""
         raise NotImplementedError
 
-    def restore(self, states, t: float, inputs: Sequence | None = None) -> None:
-        """Set every FMU back to ``states``; with ``inputs``, also the coupling inputs."""
-        for slave, state in zip(self.slaves, states):
-            slave.setFMUstate(state, time=t)
+    def save(self, t: float) -> None:
+        """Checkpoint: every FMU's state at ``t``, the start of the next step (frees the last one)."""
+        old = self._checkpoint
+        self._checkpoint = [s.getFMUstate() for s in self.slaves]
+        self._checkpoint_time = t
+        self._replay = []
+        if old is not None:
+            self._free(old)
+
+    def rewind(self, t: float, inputs: Sequence | None = None) -> None:
+        """Set every FMU back to the start of the step at ``t``; with ``inputs``, also the
+        coupling inputs. A checkpoint further back is restored and the steps since replayed
+        (their outputs checked), and becomes a checkpoint at ``t``."""
+        self._undone = True
+        for slave, state in zip(self.slaves, self._checkpoint):
+            slave.setFMUstate(state, time=self._checkpoint_time)
         self.coupling.invalidate()
+        if self._replay:
+            for ts, hs, used in self._replay:
+                for i in self.order:
+                    self.coupling.write(used, [i])
+                    self.slaves[i].doStep(ts, hs, False)
+            self.replayed_steps += len(self._replay)
+            self._check_replay(t)
+            self.save(t)
         if inputs is not None:
             self.coupling.write(inputs)
 
-    def free(self, states, skip: str | None = None) -> None:
+    def _check_replay(self, t: float) -> None:
+        expected = self._start_values
+        replayed = self.coupling.read()
+        if replayed != expected:
+            i = next(i for i, (a, b) in enumerate(zip(replayed, expected)) if a != b)
+            link = self.coupling.links[i]
+            source = self.slaves[link.source]
+            raise SimulationError(
+                f"component '{source.name}' is not deterministic: replaying its steps from the state saved "
+                f"at t={self._checkpoint_time:.9g} gave {link.source_variable} = {replayed[i]!r} at "
+                f"t={t:.9g} instead of {expected[i]!r}; run with checkpointInterval=\"1\"",
+                component=source.name, time=t)
+
+    def close(self, skip: Collection[str] = ()) -> None:
+        """Free the checkpoint (at the end of the run; ``skip``: components that answered fmi2Fatal)."""
+        if self._checkpoint is not None:
+            self._free(self._checkpoint, skip)
+            self._checkpoint = None
+
+    def _free(self, states, skip: Collection[str] = ()) -> None:
         for slave, state in zip(self.slaves, states):
-            if slave.name == skip:
+            if slave.name in skip:
                 continue
             try:
                 slave.freeFMUstate(state)
@@ -267,10 +334,11 @@ class Jacobi(Algorithm):
 
     name = "jacobi"
 
-    def attempt(self, t, h, states):
+    def attempt(self, t, h):
+        used = list(self.coupling.values)
         self.do_steps(t, h, self.order)
         self.coupling.exchange()
-        return 1
+        return 1, used
 
 
 class GaussSeidel(Algorithm):
@@ -278,12 +346,13 @@ class GaussSeidel(Algorithm):
 
     name = "gauss-seidel"
 
-    def attempt(self, t, h, states):
+    def attempt(self, t, h):
         for i in self.order:
             self.coupling.update(i)
             self.slaves[i].doStep(t, h, self.no_set_prior)
+        used = list(self.coupling.values)
         self.coupling.exchange()
-        return 1
+        return 1, used
 
 
 class Iterated(Algorithm):
@@ -330,7 +399,10 @@ class Iterated(Algorithm):
         self.extrapolated = [i for i, link in enumerate(links) if link.type == "Real"
                              and link.source is not None and (i in torn or not self.gauss_seidel)]
         # (time, values of the extrapolated inputs) at the last accepted communication points
-        self.history: deque[tuple[float, list[float]]] = deque(maxlen=settings.extrapolation + 1)
+        points = settings.extrapolation + 1
+        self.history_times: deque[float] = deque(maxlen=points)
+        self.history_values = [deque(maxlen=points) for _ in self.extrapolated]  # per extrapolated input
+        self.spacings: deque[float] = deque(maxlen=points - 1)  # between the points of history_times
         # per slave, for the Gauss–Seidel sweep: the sources stepped before it, its fresh links
         self._fresh_sources = {}
         self._fresh_links = {}
@@ -364,22 +436,31 @@ class Iterated(Algorithm):
 
     def extrapolate(self, u: list, t: float, target: float) -> None:
         """Set the extrapolated entries of ``u`` (the inputs at ``t``) to their Lagrange
-        extrapolation at ``target`` through the accepted values at the points in ``history``."""
-        history = self.history
-        if not history or history[-1][0] != t:  # the first step, or the run was not stepped from here
-            history.clear()
-            history.append((t, [u[i] for i in self.extrapolated]))
-        if len(history) == 1:
+        extrapolation at ``target`` through the accepted values at the points in the history."""
+        times, spacings = self.history_times, self.spacings
+        if not times or times[-1] != t:  # the first step, or the run was not stepped from here
+            times.clear()
+            spacings.clear()
+            for column in self.history_values:
+                column.clear()
+            self.remember(t, u, None)
+        if len(times) == 1:
             return
-        times = [point for point, _ in history]
-        step = target - times[-1]
-        if all(abs(b - a - step) <= 1e-9 * step for a, b in zip(times, times[1:])):
+        step = target - t
+        if max(spacings) - step <= 1e-9 * step and step - min(spacings) <= 1e-9 * step:
             weights = EVEN_STEP_WEIGHTS[len(times)]
         else:
-            weights = lagrange_weights(times, target)
-        columns = zip(*(values for _, values in history))
-        for i, column in zip(self.extrapolated, columns):
+            weights = lagrange_weights(list(times), target)
+        for i, column in zip(self.extrapolated, self.history_values):
             u[i] = sum(map(mul, weights, column))
+
+    def remember(self, t: float, y: Sequence, h: float | None) -> None:
+        """Add the accepted values ``y`` at ``t`` (reached by a step ``h``) to the history."""
+        self.history_times.append(t)
+        if h is not None:
+            self.spacings.append(h)
+        for i, column in zip(self.extrapolated, self.history_values):
+            column.append(y[i])
 
     def converged(self, u: Sequence, y: Sequence) -> bool:
         """The convergence test on the checked inputs (see the class docstring)."""
@@ -387,7 +468,10 @@ class Iterated(Algorithm):
         for i in self._checked_real:
             if abs(y[i] - u[i]) > atol + rtol * abs(y[i]):
                 return False
-        return all(y[i] == u[i] for i in self._checked_other)
+        for i in self._checked_other:
+            if y[i] != u[i]:
+                return False
+        return True
 
     def worst(self, u: Sequence, y: Sequence) -> tuple[str | None, str]:
         """The checked input furthest from converging, and how far (for the rejection's message)."""
@@ -406,7 +490,7 @@ class Iterated(Algorithm):
                 detail = f"'{name}' changed from {u[i]!r} to {y[i]!r}"
         return name, detail
 
-    def attempt(self, t, h, states):
+    def attempt(self, t, h):
         s = self.settings
         u = list(self.coupling.values)
         if s.extrapolation and self.extrapolated:
@@ -415,14 +499,14 @@ class Iterated(Algorithm):
         r_prev = None
         for k in range(1, s.max_iterations + 1):
             if k > 1:
-                self.restore(states, t)
+                self.rewind(t)
             u = self.sweep(t, h, u)
             y = self.coupling.read(self._sources_after_sweep, u)
             if self.converged(u, y):
                 self.coupling.accept(y)
                 if s.extrapolation:
-                    self.history.append((t + h, [y[i] for i in self.extrapolated]))
-                return k
+                    self.remember(t + h, y, h)
+                return k, u
             if k == s.max_iterations:
                 break
             r = [y[i] - u[i] for i in self.relaxed]

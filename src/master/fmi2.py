@@ -247,13 +247,14 @@ class Slave:
         return Refs(self.variables, names, owner=self.name)
 
     def getValues(self, refs: Refs) -> list:
-        """The current values of ``refs``. Reading the same ``refs`` again before a call that
-        can change values (``doStep``, ``set*``, ``setFMUstate``, mode changes) asks nothing
-        of the FMU: the master reads an FMU's coupling outputs and its recorded variables
-        with one ``refs`` (``Coupling.refs_including``)."""
+        """The current values of ``refs`` (a list the caller must not change). Reading the same
+        ``refs`` again before a call that can change values (``doStep``, ``set*``,
+        ``setFMUstate``, mode changes) asks nothing of the FMU: the master reads an FMU's
+        coupling outputs and its recorded variables with one ``refs``
+        (``Coupling.refs_including``)."""
         last = self._last_read
         if last is not None and last[0] is refs:
-            return list(last[1])
+            return last[1]
         if refs.single is not None:
             type_, _positions, vrs = refs.single
             out = self._get_group(refs, type_, vrs)
@@ -263,7 +264,7 @@ class Slave:
                 for pos, value in zip(positions, self._get_group(refs, type_, vrs)):
                     out[pos] = value
         self._last_read = (refs, out)
-        return list(out)
+        return out
 
     def _get_group(self, refs: Refs, type_: str, vrs) -> list:
         fmu = self._fmu
@@ -295,7 +296,7 @@ class Slave:
         return values
 
     def get(self, names: Iterable[str]) -> list:
-        return self.getValues(self.refs(list(names)))
+        return list(self.getValues(self.refs(list(names))))
 
     def set(self, values: dict[str, Any]) -> None:
         if values:

@@ -30,6 +30,7 @@ class Summary:
     complete: bool = False
     steps: int = 0                        # accepted communication steps
     rejected_steps: int = 0               # attempts rolled back and retried smaller
+    replayed_steps: int = 0               # accepted steps redone to roll back to a step start (checkpoint_interval > 1)
     iterations: int = 0                   # FMU step rounds, rejected attempts included
     iterations_per_step_mean: float = 0.0  # over accepted steps (1 for jacobi, gauss-seidel)
     iterations_per_step_max: int = 0

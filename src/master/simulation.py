@@ -58,6 +58,7 @@ def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
              if settings.order else list(range(len(scenario.components))))
     wall = _time.perf_counter()
     slaves: list[Slave] = []
+    algorithm = None
     fatal: set[str] = set()  # components that answered fmi2Fatal: no further calls
 
     def accepted(t: float, h: float, iterations: int) -> None:
@@ -94,6 +95,9 @@ def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
             err.summary = summary
         raise
     finally:
+        if algorithm is not None:
+            summary.replayed_steps = algorithm.replayed_steps
+            algorithm.close(skip=fatal)
         terminate(slaves, fatal)
         summary.wall_time_s = _time.perf_counter() - wall
         sink_obj.close(summary)

@@ -147,6 +147,7 @@ SETTINGS_ATTRIBUTES = {
     "relaxation": ("relaxation", "choice"),
     "relaxationFactor": ("relaxation_factor", "positive"),
     "extrapolation": ("extrapolation", "degree"),
+    "checkpointInterval": ("checkpoint_interval", "count"),
     "convergenceVariables": ("convergence_variables", "names"),
     "minStepSize": ("min_step_size", "positive"),
     "maxStepSize": ("max_step_size", "positive"),
@@ -174,6 +175,7 @@ class MasterSettings:
     relaxation: str = "aitken"
     relaxation_factor: float = 1.0
     extrapolation: int = 0
+    checkpoint_interval: int = 1
     convergence_variables: tuple[str, ...] | None = None
     min_step_size: float | None = None
     max_step_size: float | None = None

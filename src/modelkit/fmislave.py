@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import dataclasses
 import hashlib
 import importlib
 import importlib.abc
@@ -344,6 +345,10 @@ def guard_library_exit(resources: str | os.PathLike, model_identifier: str) -> N
 
 # -- FMU state (de)serialisation ---------------------------------------------------------------------
 def _flatten(value: Any, prefix: str, arrays: dict, meta: dict) -> None:
+    if isinstance(value, SavedState):
+        value = value.as_dict()
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):  # a model's state, as a dict
+        value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
     if isinstance(value, dict):
         meta[prefix] = {"dict": list(value)}
         for key, item in value.items():
@@ -355,14 +360,20 @@ def _flatten(value: Any, prefix: str, arrays: dict, meta: dict) -> None:
             arrays[prefix] = value
     elif value is None or isinstance(value, (bool, int, float, str)):
         meta[prefix] = {"value": value}
-    elif isinstance(value, (list, tuple)) and all(isinstance(v, (bool, int, float, str)) for v in value):
+    elif isinstance(value, (list, tuple)) and all(v is None or isinstance(v, (bool, int, float, str))
+                                                  for v in value):
         meta[prefix] = {"value": list(value)}
+    elif isinstance(value, (list, tuple)):
+        meta[prefix] = {"list": len(value)}
+        for i, item in enumerate(value):
+            _flatten(item, f"{prefix}/{i}", arrays, meta)
     else:
         raise TypeError(f"cannot serialise FMU state entry '{prefix}' of type {type(value).__name__}")
 
 
-def state_to_bytes(state: dict) -> bytes:
-    """Plain values and numpy arrays (nested dicts of them) → bytes (``.npz`` plus JSON, no pickle)."""
+def state_to_bytes(state) -> bytes:
+    """Plain values, numpy arrays, and lists, dicts and dataclasses of them → bytes (``.npz`` plus
+    JSON, no pickle). Dataclasses come back as dicts of their fields (see :func:`state_from_bytes`)."""
     import numpy as np
 
     arrays, meta = {}, {}
@@ -374,7 +385,8 @@ def state_to_bytes(state: dict) -> bytes:
     return buffer.getvalue()
 
 
-def state_from_bytes(data: bytes) -> dict:
+def state_from_bytes(data: bytes):
+    """The value :func:`state_to_bytes` wrote, with dicts for dataclasses and lists for tuples."""
     import numpy as np
 
     with np.load(io.BytesIO(data), allow_pickle=False) as npz:
@@ -388,9 +400,34 @@ def state_from_bytes(data: bytes) -> dict:
         entry = meta[prefix]
         if "dict" in entry:
             return {key: build(f"{prefix}/{key}") for key in entry["dict"]}
+        if "list" in entry:
+            return [build(f"{prefix}/{i}") for i in range(entry["list"])]
         return entry["value"]
 
     return build("")
+
+
+class SavedState:
+    """An FMU state (what ``fmi2GetFMUstate`` hands out): the slave's values at that point.
+
+    A master iterating at frozen time takes one at every communication step, so it holds
+    references, not copies, wherever the slave never writes into an object (the shared
+    parameter copy, the model's state values, see ``BundledSlave.capture``); only the
+    table of Real inputs and outputs is copied (one list slice).
+    """
+    __slots__ = ("model", "bundle", "phase", "time", "start_time", "parameters", "table", "dirty",
+                 "model_state")
+
+    def __init__(self, model, bundle, phase, time, start_time, parameters, table, dirty, model_state):
+        self.model, self.bundle, self.phase, self.time, self.start_time = model, bundle, phase, time, start_time
+        self.parameters, self.table, self.dirty, self.model_state = parameters, table, dirty, model_state
+
+    def as_dict(self) -> dict:
+        return {name: getattr(self, name) for name in self.__slots__}
+
+    @classmethod
+    def from_dict(cls, values: dict) -> "SavedState":
+        return cls(**{name: values[name] for name in cls.__slots__})
 
 
 # -- the slave base class -----------------------------------------------------------------------------
@@ -501,7 +538,6 @@ def _make_base(pythonfmu: ModuleType) -> type:
             # each Real input's and output's value at its value reference (None elsewhere): what
             # getReal reads while stepping; inputs are also in ``values``, by name
             self.real_values: list = []
-            self._real_output_vrs: list[int] = []
             self._real_inputs: dict[int, str] = {}                 # value reference -> name
             self._input_vr: dict[str, int] = {}                    # name -> value reference
             self._parameters_saved: dict | None = None              # see _parameters_for_state
@@ -533,7 +569,6 @@ def _make_base(pythonfmu: ModuleType) -> type:
             vr = variable.value_reference
             reference.append(vr)
             self._table_slot(vr, 0.0)
-            self._real_output_vrs.append(vr)
             self._meta(name, unit_of(name))
             self.initial_dependencies[name] = list(depends_on)
             return vr
@@ -551,14 +586,6 @@ def _make_base(pythonfmu: ModuleType) -> type:
             self.register_variable(variable, nested=False)
             self._meta(name, None)
             self.initial_dependencies[name] = list(depends_on)
-
-        def saved_outputs(self) -> list[float]:
-            """The Real outputs' values, for ``capture``."""
-            return [self.real_values[vr] for vr in self._real_output_vrs]
-
-        def restore_outputs(self, values: list[float]) -> None:
-            for vr, value in zip(self._real_output_vrs, values):
-                self.real_values[vr] = value
 
         def add_calculated_parameter(self, name: str, getter: Callable[[], int], description: str,
                                      depends_on: Iterable[str] = ()) -> None:
@@ -747,9 +774,8 @@ def _make_base(pythonfmu: ModuleType) -> type:
 
         def get_real(self, vrs):
             if self.phase == STEPPING:  # Real inputs and outputs, read at every step: straight from the table
-                table = self.real_values
                 try:
-                    values = [table[vr] for vr in vrs]
+                    values = list(map(self.real_values.__getitem__, vrs))
                 except IndexError:
                     values = None
                 if values is not None and None not in values:
@@ -766,13 +792,14 @@ def _make_base(pythonfmu: ModuleType) -> type:
             return self._guard("getString", super().get_string, vrs)
 
         def set_real(self, vrs, values):
-            inputs = self._real_inputs  # set at every step: straight to the values
-            try:
-                names = [inputs[vr] for vr in vrs]
+            try:  # inputs, set at every step: straight to the values (_set_input, inlined)
+                names = list(map(self._real_inputs.__getitem__, vrs))
             except KeyError:  # not only inputs: the general path says which
                 return self._guard("setReal", super().set_real, vrs, values)
-            for name, value in zip(names, values):
-                self._set_input(name, value)
+            by_name, table = self.values, self.real_values
+            for vr, name, value in zip(vrs, names, values):
+                by_name[name] = table[vr] = float(value)
+            self._dirty = True
             return None
 
         def set_integer(self, vrs, values):
@@ -786,34 +813,35 @@ def _make_base(pythonfmu: ModuleType) -> type:
 
         # -- FMU state ---------------------------------------------------------------------------------
         def _get_fmu_state(self):
-            def run():
-                return {"model": type(self).__name__, "bundle": self.bundle.id, "phase": self.phase,
-                        "time": self.time, "start_time": self.start_time,
-                        "parameters": self._parameters_for_state(),
-                        "inputs": {name: self.values[name] for name in self._real_inputs.values()},
-                        "dirty": self._dirty, "model_state": self.capture() if self.phase in (STEPPING, TERMINATED)
-                        else None}
-            return self._guard("getFMUstate", run)
+            try:
+                return SavedState(type(self).__name__, self.bundle.id, self.phase, self.time, self.start_time,
+                                  self._parameters_for_state(), self.real_values[:], self._dirty,
+                                  self.capture() if self.phase in (STEPPING, TERMINATED) else None)
+            except Exception as err:  # reported, then raised: pythonfmu answers fmi2Fatal
+                self._report("getFMUstate", err)
+                raise
 
         def _set_fmu_state(self, state):
             def run():
-                if not isinstance(state, dict) or "invalid" in state:
+                if not isinstance(state, SavedState):
                     reason = state.get("invalid") if isinstance(state, dict) else repr(state)
                     raise SlaveError(f"not a usable FMU state: {reason}")
-                if state.get("model") != type(self).__name__ or state.get("bundle") != self.bundle.id:
-                    raise SlaveError(f"the FMU state belongs to {state.get('model')} (bundle {state.get('bundle')}), "
+                if state.model != type(self).__name__ or state.bundle != self.bundle.id:
+                    raise SlaveError(f"the FMU state belongs to {state.model} (bundle {state.bundle}), "
                                      f"not to this {type(self).__name__} (bundle {self.bundle.id})")
-                parameters = state["parameters"]
-                if state["phase"] not in (STEPPING, TERMINATED) or (
+                parameters = state.parameters
+                if state.phase not in (STEPPING, TERMINATED) or (
                         parameters is not self._parameters_saved and parameters != self._parameters_for_state()):
                     self._fixed_parameters = None
                 self.values.update(parameters)
-                for name, value in state["inputs"].items():
-                    self._set_input(name, value)
                 self._parameters_saved = parameters
-                self.time, self.start_time, self.phase = state["time"], state["start_time"], state["phase"]
-                self._dirty = state["dirty"]
-                self.restore(state["model_state"])
+                table = self.real_values
+                table[:] = state.table
+                for vr, name in self._real_inputs.items():
+                    self.values[name] = table[vr]
+                self.time, self.start_time, self.phase = state.time, state.start_time, state.phase
+                self._dirty = state.dirty
+                self.restore(state.model_state)
             return self._guard("setFMUstate", run)
 
         # The native wrapper calls these two on the class; they must not raise there (it would release
@@ -830,7 +858,7 @@ def _make_base(pythonfmu: ModuleType) -> type:
             if data.startswith(b"PANTOCAT-INVALID-STATE:"):
                 return {"invalid": data.split(b":", 1)[1].decode("utf-8", "replace")}
             try:
-                return state_from_bytes(data)
+                return SavedState.from_dict(state_from_bytes(data))
             except Exception as err:
                 return {"invalid": f"cannot read the serialized FMU state ({type(err).__name__}: {err})"}
 
@@ -844,16 +872,22 @@ def _make_base(pythonfmu: ModuleType) -> type:
         def advance(self, t: float, h: float) -> None:
             raise NotImplementedError
 
-        def capture(self) -> dict:
-            """The model's whole internal state (after initialization): arrays that a later step could
-            write into are copied; those a step only replaces may be shared."""
+        def capture(self):
+            """The model's whole internal state (after initialization) beyond the Real inputs and outputs
+            (``real_values``, saved by the base): plain values, numpy arrays, and lists, dicts or
+            dataclasses of them. Taken at every step of an iterating master, so it should be
+            references to values that a later step replaces but never writes into; what a step
+            could write into must be copied."""
             raise NotImplementedError
 
-        def restore(self, state: dict | None) -> None:
-            """Continue from ``state`` (None: a state taken before initialization ended), which stays
-            valid for further restores (do not write into its arrays).
+        def restore(self, state) -> None:
+            """Continue from ``state``, what :meth:`capture` returned (None: a state taken before
+            initialization ended), which stays valid for further restores (do not write into it).
+            After a serialization round trip (``state_from_bytes``) its dataclasses are dicts of
+            their fields and its tuples lists.
 
-            ``self.values`` (parameters, inputs) are already restored: build the model for them if needed.
+            ``self.values`` (parameters, inputs) and ``real_values`` are already restored: build
+            the model for them if needed.
             """
             raise NotImplementedError
 

@@ -190,7 +190,7 @@ def run_scenario_command(args) -> int:
     print(f"{report['steps']} steps to t = {report['end_time']:g} s in {report['wall_time_s']:.1f} s "
           f"(real-time factor {report['wall_time_s'] / max(report['end_time'] - report['start_time'], 1e-12):.2f}), "
           f"iterations per step {iterations['mean']:.2f} mean, {iterations['max']} max, "
-          f"{report['rejected_steps']} rejected")
+          f"{report['rejected_steps']} rejected, {report['replayed_steps']} replayed")
     evaluation = report.get("en50318")
     if evaluation and "statistics" in evaluation:
         print(format_table({"case": CASE, "runs": [{"speed_kmh": report["speed_kmh"], **evaluation}],

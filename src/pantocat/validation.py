@@ -7,7 +7,7 @@ The report is plain JSON-ready data::
                "statistics": {quantity: value}, "ranges": {quantity: [lo, hi]} | None,
                "checks": {quantity: bool} | None, "pass": bool | None}]}
 
-A run ``"via": "fmu"`` adds ``steps``, ``rejected_steps`` and
+A run ``"via": "fmu"`` adds ``steps``, ``rejected_steps``, ``replayed_steps`` and
 ``iterations_per_step`` (``mean``, ``max``) of the master.
 
 A run at a speed without acceptance ranges (the standard has them at 250 and
@@ -112,7 +112,7 @@ def run_via_fmu(assignments, catenary_params, pantograph_params, speed_kmh: floa
              "simulated_time_s": report["end_time"] - report["start_time"]}
     entry.update({key: report["en50318"][key] for key in ("statistics", "ranges", "checks", "pass")})
     entry.update({"steps": report["steps"], "rejected_steps": report["rejected_steps"],
-                  "iterations_per_step": report["iterations_per_step"]})
+                  "replayed_steps": report["replayed_steps"], "iterations_per_step": report["iterations_per_step"]})
     return entry
 
 

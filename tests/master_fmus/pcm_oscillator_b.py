@@ -5,6 +5,9 @@
 Input x_in (mass 1's position), outputs F = kc (x - x_in), the coupling spring's
 force on mass 1 (direct feedthrough of x_in), and x, v. Same integrator as
 pcm_oscillator_a: trapezoidal rule with x_in interpolated linearly over the step.
+
+``restore_drift`` (default 0) is added to x at every fmi2SetFMUstate: a faulty FMU
+whose restore is not exact, for the master's replay check.
 """
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
@@ -19,11 +22,12 @@ class PcmOscillatorB(Fmi2Slave):
         self.kc = 5.0
         self.x0 = 0.0
         self.v0 = 0.0
+        self.restore_drift = 0.0
         self.x_in = 0.0
         self.x = 0.0
         self.v = 0.0
         self._x_in_start = 0.0
-        for name in ("m", "k", "kc", "x0", "v0"):
+        for name in ("m", "k", "kc", "x0", "v0", "restore_drift"):
             self.register_variable(Real(name, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.fixed))
         self.register_variable(Real("x_in", causality=Fmi2Causality.input))
@@ -53,10 +57,13 @@ class PcmOscillatorB(Fmi2Slave):
 
     def _get_fmu_state(self):
         return {"x": self.x, "v": self.v, "x_in": self.x_in, "x_in_start": self._x_in_start,
-                "m": self.m, "k": self.k, "kc": self.kc, "x0": self.x0, "v0": self.v0}
+                "m": self.m, "k": self.k, "kc": self.kc, "x0": self.x0, "v0": self.v0,
+                "restore_drift": self.restore_drift}
 
     def _set_fmu_state(self, state):
         self.x, self.v = state["x"], state["v"]
         self.x_in, self._x_in_start = state["x_in"], state["x_in_start"]
         self.m, self.k, self.kc = state["m"], state["k"], state["kc"]
         self.x0, self.v0 = state["x0"], state["v0"]
+        self.restore_drift = state["restore_drift"]
+        self.x += self.restore_drift

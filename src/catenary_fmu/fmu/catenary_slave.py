@@ -206,26 +206,17 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
         self._publish(state.displacement, x, contact.force_N, contact.wire_height_m, contact.uplift_m,
                       contact.lateral_position_m, contact.iterations)
 
-    def capture(self) -> dict:
-        # A step never writes into a State's arrays (catenary_fmu.dynamics.State), so the saved
-        # state may share them: no copies on the master's get/set in every iteration.
-        s = self.state
-        return {"state": {"time": float(s.time), "displacement": s.displacement,
-                          "velocity": s.velocity, "acceleration": s.acceleration,
-                          "slack": s.slack, "slack_correction": s.slack_correction,
-                          "contact_force": float(s.contact_force), "contact_position": float(s.contact_position)},
-                "outputs": self.saved_outputs(), "active_set_iterations": self.active_set_iterations}
+    def capture(self):
+        # A step never writes into a State's arrays (catenary_fmu.dynamics.State: a value), so the
+        # saved state is the live one: no copies on the master's get/set in every iteration.
+        return self.state, self.active_set_iterations
 
-    def restore(self, state) -> None:
-        if state is None:
+    def restore(self, saved) -> None:
+        if saved is None:
             self.state = None
             return
         self.prepare()
-        dynamics = self.bundle.import_module("catenary_fmu.dynamics")
-        s = state["state"]
-        self.state = dynamics.State(time=s["time"], displacement=s["displacement"],
-                                    velocity=s["velocity"], acceleration=s["acceleration"],
-                                    slack=s["slack"], slack_correction=s["slack_correction"],
-                                    contact_force=s["contact_force"], contact_position=s["contact_position"])
-        self.restore_outputs(state["outputs"])
-        self.active_set_iterations = state["active_set_iterations"]
+        state, self.active_set_iterations = saved
+        if isinstance(state, dict):  # deserialized
+            state = self.bundle.import_module("catenary_fmu.dynamics").State(**state)
+        self.state = state

@@ -100,6 +100,7 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
     def _build(self, p):
         self.lumped = self.bundle.import_module("pantograph_fmu.lumped")
         self.steppers = _fmislave.StepSizeCache(STEPPERS_KEPT)
+        self.speed_m_per_s, self.start_position_m = p["run.speed_kmh"] / 3.6, p["run.start_position_m"]
         return self.lumped.LumpedPantograph.from_parameters(p)
 
     def stepper(self, h: float):
@@ -127,14 +128,13 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
         return self.model.external_load(*values)
 
     def _publish(self, t: float) -> None:
-        s, p = self.state, self.p
-        speed = p["run.speed_kmh"] / 3.6
+        s, speed = self.state, self.speed_m_per_s
         values, vr = self.real_values, self.vr
         values[vr["head_height_m"]] = float(s.position[0])
         values[vr["head_velocity_m_per_s"]] = float(s.velocity[0])
         values[vr["frame_height_m"]] = float(s.position[1])
         values[vr["frame_velocity_m_per_s"]] = float(s.velocity[1])
-        values[vr["pantograph_position_m"]] = float(p["run.start_position_m"] + speed * (t - self.start_time))
+        values[vr["pantograph_position_m"]] = float(self.start_position_m + speed * (t - self.start_time))
         values[vr["speed_m_per_s"]] = float(speed)
 
     def _at_rest(self):
@@ -162,18 +162,17 @@ class Pantograph(_fmislave.slave_base(_pythonfmu)):
         self.state = self.stepper(h).step(self.state, self._force(), self._external())
         self._publish(t + h)
 
-    def capture(self) -> dict:
-        # A step makes new arrays and never writes into a state's (pantograph_fmu.lumped.PantographState),
-        # so the saved state may share them.
-        s = self.state
-        return {"position": s.position, "velocity": s.velocity, "acceleration": s.acceleration,
-                "contact_force": float(s.contact_force), "external": s.external, "outputs": self.saved_outputs()}
+    def capture(self):
+        # A step makes new arrays and never writes into a state's (pantograph_fmu.lumped.PantographState:
+        # a value), so the saved state is the live one.
+        return self.state
 
     def restore(self, state) -> None:
         if state is None:
             self.state = None
             return
         self.prepare()
-        self.state = self.lumped.PantographState(state["position"], state["velocity"], state["acceleration"],
-                                                 state["contact_force"], external=state["external"])
-        self.restore_outputs(state["outputs"])
+        if isinstance(state, dict):  # deserialized (without ``packed``: the arrays are no views of one)
+            state = self.lumped.PantographState(state["position"], state["velocity"], state["acceleration"],
+                                                state["contact_force"], external=state["external"])
+        self.state = state
