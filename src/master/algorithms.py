@@ -13,7 +13,8 @@ The master holds inputs constant over a step (FMI 2.0 without input derivatives)
 
 An attempt that must be undone (an FMU answers fmi2Discard or fmi2Error, or the
 iteration does not converge) rolls every FMU back to the step start with
-``fmi2SetFMUstate`` and raises :class:`Rejected`; the caller (``simulation``)
+``fmi2SetFMUstate`` (from the last checkpoint, replaying the steps since, see
+:class:`Algorithm`) and raises :class:`Rejected`; the caller (``simulation``)
 chooses a smaller step. A fmi2Fatal, or any failure when the FMUs cannot roll
 back, raises :class:`~master.errors.FMUError`.
 """
