@@ -399,7 +399,7 @@ class Iterated(Algorithm):
         self._checked_other = [i for i in self.checked if links[i].type != "Real"]
         self.extrapolated = [i for i, link in enumerate(links) if link.type == "Real"
                              and link.source is not None and (i in torn or not self.gauss_seidel)]
-        # (time, values of the extrapolated inputs) at the last accepted communication points
+        # the history: the last accepted communication points, the extrapolated inputs' values there
         points = settings.extrapolation + 1
         self.history_times: deque[float] = deque(maxlen=points)
         self.history_values = [deque(maxlen=points) for _ in self.extrapolated]  # per extrapolated input
