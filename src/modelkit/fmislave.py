@@ -7,17 +7,19 @@ variables onto it. This module gives every slave the same four services:
   packages (``catenary_fmu`` + ``modelkit``, ``pantograph_fmu`` + ``modelkit``) in
   ``resources/python-bundle``. pythonfmu runs every FMU in the host's interpreter, so
   two FMUs, or an FMU and an installed pantocat of another version, would otherwise
-  share ``sys.modules`` (pythonfmu issue #228). The bundle is imported with its own
-  meta-path finder while the host's entries of those package names are set aside;
-  afterwards the new modules are moved to unique names
-  (``_pantocat_bundle_<id>.<name>``) and the host's entries restored. ``<id>`` is a
-  digest of the bundled files, so two builds of one FMU never mix either.
+  share ``sys.modules`` (pythonfmu issue #228). The bundle's folder is the search path
+  of a package of its own, ``_pantocat_bundle_<id>`` (``<id>`` a digest of the bundled
+  files, so two builds of one FMU never mix either), and its modules live only under
+  that name: ``_pantocat_bundle_<id>.catenary_fmu.dynamics`` is their ``__name__``, so
+  whatever records a module by name (numba's cache) finds it again in the next process.
 - **A persistent copy for numba's cache.** The catenary's kernels are compiled by
   numba (about 10 s) and cached next to their source. An FMU is extracted to a new
   temporary folder on every load, where the cache would be lost; so the bundle is
   copied once (verified against its manifest) to
   ``$PANTOCAT_FMU_CACHE`` or ``~/.cache/pantocat/fmu-bundles/<id>`` and imported from
-  there. ``PANTOCAT_FMU_CACHE=off`` imports it in place instead.
+  there. ``PANTOCAT_FMU_CACHE=off`` imports it in place instead. numba keys its
+  cache by its own version, the Python version and the processor, and rebuilds it
+  where any of them differs.
 - **Errors that reach the host as a status, not a crash** (:meth:`BundledSlave._guard`).
   Every entry point the native wrapper calls logs the reason of a failure
   (status error, category ``logStatusError``) and re-raises. pythonfmu 0.7.0 turns
@@ -53,7 +55,6 @@ import ctypes
 import dataclasses
 import hashlib
 import importlib
-import importlib.abc
 import importlib.machinery
 import io
 import json
@@ -69,7 +70,6 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any, Callable, Iterable
 
-import _imp
 
 BUNDLE_DIR = "python-bundle"
 BUNDLE_INFO = "BUNDLE.json"
@@ -207,41 +207,32 @@ def _persistent_copy(source: Path, info: dict) -> Path | None:
         return None
 
 
-def _top(name: str) -> str:
-    return name.partition(".")[0]
-
-
-class _BundleFinder(importlib.abc.MetaPathFinder):
-    """Resolves the bundle's package names (and their submodules) inside the bundle only."""
-
-    def __init__(self, root: Path, packages: Iterable[str]):
-        self.root, self.packages = str(root), frozenset(packages)
-
-    def find_spec(self, fullname, path=None, target=None):
-        if _top(fullname) not in self.packages:
-            return None
-        search = [self.root] if "." not in fullname else path
-        spec = importlib.machinery.PathFinder.find_spec(fullname, search)
-        if spec is None:
-            raise ModuleNotFoundError(f"module '{fullname}' is not in the FMU's bundle {self.root}",
-                                      name=fullname)
-        return spec
-
-
 class Bundle:
-    """The model packages of one FMU build, imported under unique names.
+    """The model packages of one FMU build, imported as subpackages of one unique package.
 
-    One ``Bundle`` per bundle id and process: a second instance (or a second
-    extraction) of the same FMU reuses the modules, and numba's compiled code.
+    The bundle's folder is the search path of a package of its own, ``_pantocat_bundle_<id>``
+    (``<id>`` a digest of the bundled files), so that ``catenary_fmu.dynamics`` of the bundle is
+    the module ``_pantocat_bundle_<id>.catenary_fmu.dynamics`` -- its ``__name__`` too. Nothing
+    of the host's ``sys.modules`` is touched, and every name a module records (numba's on-disk
+    cache records the module of each compiled function and imports it again when it loads the
+    cache) can be imported again in any later process that opens the same bundle. The bundled
+    sources import each other relatively (``pantocat.fmubuild`` rewrites their absolute imports of
+    the bundled packages when it stages them).
+
+    One ``Bundle`` per bundle id and process: a second instance (or a second extraction) of the
+    same FMU reuses the modules, and numba's compiled code.
     """
 
     _open: dict[str, "Bundle"] = {}
 
-    def __init__(self, root: Path, info: dict, alias: str):
-        self.root, self.info, self.alias = Path(root), info, alias
+    def __init__(self, root: Path, info: dict, package: str):
+        self.root, self.info, self.package = Path(root), info, package
         self.id: str = info["id"]
-        self.packages: tuple[str, ...] = tuple(info["packages"])
-        self.modules: dict[str, ModuleType] = {}
+        parent = ModuleType(package, f"FMU bundle {self.id}")
+        parent.__spec__ = importlib.machinery.ModuleSpec(package, None, is_package=True)
+        parent.__path__ = parent.__spec__.submodule_search_locations = [str(self.root)]
+        sys.modules[package] = parent
+        self._parent = parent
 
     @classmethod
     def open(cls, resources: str | os.PathLike, persistent: bool = True) -> "Bundle":
@@ -253,11 +244,23 @@ class Bundle:
             raise BundleError(f"no readable {BUNDLE_DIR}/{BUNDLE_INFO} in the FMU's resources {resources}: "
                               f"{err}") from None
         bundle = cls._open.get(info["id"])
-        if bundle is None or not bundle.root.is_dir():  # (a folder imported in place may have been deleted)
+        if bundle is None:
             root = (_persistent_copy(source, info) if persistent else None) or source
-            alias = f"_pantocat_bundle_{info['id']}" + (f"_{len(cls._open)}" if bundle is not None else "")
-            bundle = cls._open[info["id"]] = cls(root, info, alias)
+            bundle = cls._open[info["id"]] = cls(root, info, f"_pantocat_bundle_{info['id']}")
+        elif not bundle.root.is_dir():
+            # A folder imported in place (an extraction) was deleted: the modules in memory stay
+            # valid, and the ones not imported yet come from the same files in the new folder.
+            bundle.move_to((_persistent_copy(source, info) if persistent else None) or source)
         return bundle
+
+    def move_to(self, root: Path) -> None:
+        """Look for the bundle's modules and data files in ``root`` from now on (same bundle id)."""
+        old, self.root = str(self.root), Path(root)
+        prefix = self.package + "."
+        for name, module in list(sys.modules.items()):
+            if (name == self.package or name.startswith(prefix)) and hasattr(module, "__path__"):
+                module.__path__[:] = [str(self.root) + entry[len(old):] if entry.startswith(old) else entry
+                                      for entry in module.__path__]
 
     def require(self) -> None:
         """Import the third-party packages the model needs, with a message that says what is missing."""
@@ -270,40 +273,16 @@ class Bundle:
 
     def import_module(self, name: str) -> ModuleType:
         """``name`` (e.g. ``catenary_fmu.dynamics``) from this bundle, never from the host."""
-        module = self.modules.get(name)
+        full = f"{self.package}.{name}"
+        module = sys.modules.get(full)
         if module is not None:
             return module
         self.require()
-        finder = _BundleFinder(self.root, self.packages)
-        _imp.acquire_lock()  # no other thread imports while sys.modules is swapped
-        try:
-            host = {k: sys.modules.pop(k) for k in list(sys.modules) if _top(k) in self.packages}
-            sys.modules.update(self.modules)
-            sys.meta_path.insert(0, finder)
-            try:
-                importlib.import_module(name)
-            finally:
-                sys.meta_path.remove(finder)
-                imported = {k: sys.modules.pop(k) for k in list(sys.modules) if _top(k) in self.packages}
-                sys.modules.update(host)
-        finally:
-            _imp.release_lock()
-        for key, module in imported.items():
-            self._adopt(key, module)
-        return self.modules[name]
-
-    def _adopt(self, key: str, module: ModuleType) -> None:
+        module = importlib.import_module(full)
         where = getattr(module, "__file__", None)
-        if where is None or not Path(where).resolve().is_relative_to(Path(self.root).resolve()):
-            raise BundleError(f"bundle isolation failed: '{key}' was imported from {where}, not from {self.root}")
-        self.modules[key] = module
-        sys.modules[f"{self.alias}.{key}"] = module
-        parent = sys.modules.get(self.alias)
-        if parent is None:  # a namespace for the unique names, so that their parent exists too
-            parent = sys.modules[self.alias] = ModuleType(self.alias, f"bundle {self.id} at {self.root}")
-            parent.__path__ = []
-        if "." not in key:
-            setattr(parent, key, module)
+        if where is None or not Path(where).resolve().is_relative_to(self.root.resolve()):
+            raise BundleError(f"bundle isolation failed: '{name}' was imported from {where}, not from {self.root}")
+        return module
 
 
 # -- process exit ----------------------------------------------------------------------------------
@@ -475,8 +454,7 @@ def pythonfmu_for(resources: str | os.PathLike, bundle_id: str) -> ModuleType:
     key = f"pythonfmu-{bundle_id}"
     bundle = Bundle._open.get(key)
     if bundle is None:
-        bundle = Bundle._open[key] = Bundle(resources, {"id": key, "packages": ["pythonfmu"]},
-                                            f"_pantocat_pythonfmu_{bundle_id}")
+        bundle = Bundle._open[key] = Bundle(resources, {"id": key}, f"_pantocat_pythonfmu_{bundle_id}")
     bundle.import_module("pythonfmu.enums")
     return bundle.import_module("pythonfmu")
 

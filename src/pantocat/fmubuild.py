@@ -5,8 +5,9 @@
 
 For each model the slave script is staged under a module name no other FMU or build
 uses (``pantocat_<model>_<bundle id>``), next to its bundle: the model package and
-``modelkit`` (sources, parameter file, readme), a manifest of their SHA-256 digests
-and the bundle id, a digest of all of it. pythonfmu builds the FMU from that; then
+``modelkit`` (sources, parameter file, readme; their absolute imports of each other
+made relative, as the bundle imports them as subpackages of a package of its own),
+a manifest of their SHA-256 digests and the bundle id, a digest of all of it. pythonfmu builds the FMU from that; then
 ``modelDescription.xml`` is rewritten with what pythonfmu leaves out: units and
 ``UnitDefinitions``, min/max of the parameters, the ``ModelStructure`` (Outputs
 without direct feedthrough, InitialUnknowns with their dependencies), and the
@@ -18,6 +19,7 @@ the slave classes themselves: this module only writes them into the XML.
 from __future__ import annotations
 
 import argparse
+import ast
 import hashlib
 import html
 import importlib.metadata
@@ -87,6 +89,30 @@ def _bundled_files(package: str) -> list[Path]:
     return files
 
 
+def bundled_source(text: str, rel: Path, packages: tuple[str, ...]) -> str:
+    """``text`` of the module at ``rel`` (under src/) with its absolute imports of ``packages`` relative.
+
+    In the FMU the bundled packages are subpackages of one package (see ``modelkit.fmislave.Bundle``),
+    so ``from modelkit.integrators import X`` in ``catenary_fmu/dynamics.py`` becomes
+    ``from ..modelkit.integrators import X``.
+
+    >>> bundled_source("from modelkit.integrators import X\\nimport numpy\\n",
+    ...                Path("catenary_fmu/dynamics.py"), ("catenary_fmu", "modelkit"))
+    'from ..modelkit.integrators import X\\nimport numpy\\n'
+    """
+    lines = text.splitlines(keepends=True)
+    dots = "." * len(rel.parent.parts) + "."
+    for node in ast.walk(ast.parse(text, filename=str(rel))):
+        if isinstance(node, ast.Import) and any(a.name.partition(".")[0] in packages for a in node.names):
+            raise BuildError(f"{rel}:{node.lineno}: write 'from {node.names[0].name} import …': a plain "
+                             f"import of a bundled package cannot be made relative")
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module.partition(".")[0] in packages:
+            line = lines[node.lineno - 1]
+            head, tail = line[:node.col_offset], line[node.col_offset:]
+            lines[node.lineno - 1] = head + tail.replace(node.module, dots + node.module, 1)
+    return "".join(lines)
+
+
 def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
     """Write the slave script, its bundle and requirements into ``workdir``; return the script and bundle info."""
     from modelkit.fmislave import BUNDLE_DIR, BUNDLE_INFO
@@ -98,8 +124,12 @@ def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
             rel = path.relative_to(SRC).as_posix()
             target = bundle / rel
             target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(path, target)
-            manifest[rel] = hashlib.sha256(path.read_bytes()).hexdigest()
+            if path.suffix == ".py":
+                target.write_text(bundled_source(path.read_text(encoding="utf-8"), Path(rel), spec.packages),
+                                  encoding="utf-8")
+            else:
+                shutil.copy2(path, target)
+            manifest[rel] = hashlib.sha256(target.read_bytes()).hexdigest()
     template = (SRC / spec.slave).read_text(encoding="utf-8")
     version = pantocat_version()
     identity = json.dumps({"model": spec.name, "manifest": manifest, "version": version,
