@@ -1,7 +1,7 @@
 VENV ?= .venv
 PYTHON ?= python3
 
-.PHONY: install run validate presag test test-all bench fmus clean
+.PHONY: install system-deps run validate presag test test-all bench fmus clean
 
 install: $(VENV)/.installed
 
@@ -22,10 +22,15 @@ presag: $(VENV)/.installed
 	mkdir -p out
 	$(VENV)/bin/pantocat catenary presag --json out/presag.json
 
-test: $(VENV)/.installed
+# Debian's libtbb12: the runtime of Ecos (ecospy), one of the third-party importers the tests run.
+system-deps:
+	@ldconfig -p | grep -q 'libtbb\.so\.12' || { apt-get update -qq && apt-get install -y -qq libtbb12; } \
+		|| { echo "error: the Ecos import tests need Debian's libtbb12 (apt-get install libtbb12)"; exit 1; }
+
+test: $(VENV)/.installed system-deps
 	$(VENV)/bin/python -m pytest -q -m "not slow"
 
-test-all: $(VENV)/.installed
+test-all: $(VENV)/.installed system-deps
 	$(VENV)/bin/python -m pytest -q
 
 bench: $(VENV)/.installed fmus

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -40,3 +41,14 @@ def built_fmus(tmp_path_factory):
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     return {name: out / f"{name}.fmu" for name in ("Catenary", "Pantograph")}
+
+
+@pytest.fixture(scope="session")
+def project_tree(built_fmus, tmp_path_factory):
+    """A copy of scenarios/ beside the built FMUs, as the scenarios reference them (../fmus/*.fmu)."""
+    tree = tmp_path_factory.mktemp("tree")
+    shutil.copytree(ROOT / "scenarios", tree / "scenarios")
+    (tree / "fmus").mkdir()
+    for path in built_fmus.values():
+        shutil.copy(path, tree / "fmus" / path.name)
+    return tree

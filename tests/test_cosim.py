@@ -17,17 +17,6 @@ from pantograph_fmu.parameters import default_parameters as pantograph_defaults
 from conftest import ROOT
 
 
-@pytest.fixture(scope="session")
-def project_tree(built_fmus, tmp_path_factory):
-    """A copy of scenarios/ beside the built FMUs, as the scenarios reference them (../fmus/*.fmu)."""
-    tree = tmp_path_factory.mktemp("tree")
-    shutil.copytree(ROOT / "scenarios", tree / "scenarios")
-    (tree / "fmus").mkdir()
-    for path in built_fmus.values():
-        shutil.copy(path, tree / "fmus" / path.name)
-    return tree
-
-
 @pytest.fixture(scope="module")
 def standalone_250():
     return simulate(catenary_defaults(), pantograph_defaults().with_overrides({"run.speed_kmh": 250.0})).history

@@ -103,7 +103,12 @@ def pair(fmus):
 
 
 def static_contact(cat, pan) -> float:
-    """Secant iteration on F - F_cat(head(F)) over the two FMUs' initial outputs; returns F."""
+    """Secant iteration on F - F_cat(head(F)) over the two FMUs' initial outputs; returns F.
+
+    The iterated start, as the pantocat master's scenarios have it: the pantograph at rest
+    under its contact-force input."""
+    pan.set({"initial.use_contact_force_input": True})
+
     def residual(force):
         pan.set({"contact_force_N": force})
         cat.set({"head_height_m": pan.get("head_height_m")})
@@ -150,8 +155,8 @@ def test_fmus_validate(fmus, model):
     assert cosim.canGetAndSetFMUstate and cosim.canSerializeFMUstate and cosim.canHandleVariableCommunicationStepSize
     with zipfile.ZipFile(path) as zf:
         names = set(zf.namelist())
-        assert {"resources/requirements.txt", "documentation/_main.html", "resources/python-bundle/BUNDLE.json",
-                f"binaries/linux64/{model}.so"} <= names
+        assert {"resources/requirements.txt", "documentation/index.html", "resources/python-bundle/BUNDLE.json",
+                f"binaries/linux64/{model}.so", f"binaries/linux64/{model}.pythonfmu.so"} <= names
         root = ET.fromstring(zf.read("modelDescription.xml"))
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     assert {u.variable.name for u in md.initialUnknowns} >= {v.name for v in outputs}
@@ -384,7 +389,7 @@ def test_host_survives_many_failures(fmus):
     good.initialize({})
     good.fmu.exitInitializationMode()
     good.step()
-    assert good.get("head_height_m") == pytest.approx(0.0, abs=1e-3)
+    assert good.get("head_height_m") == pytest.approx(0.0443, abs=1e-4)  # at rest under initial.contact_force_N
     good.close()
 
 
@@ -425,20 +430,6 @@ def test_fmus_run_their_bundled_copies(fmus, monkeypatch):
         bundles[model] = sys.modules[f"{alias}.modelkit"]
         assert sys.modules[f"pantocat_{model.lower()}_{info['id']}"]  # the slave script's unique name
     assert len({id(bundles["Catenary"]), id(bundles["Pantograph"]), id(modelkit)}) == 3
-
-
-def test_library_state_is_released_before_exit(fmus):
-    """pythonfmu's library stays loaded, and at exit its ELF destructor frees its global ``pyState`` a
-    second time (an intermittent heap corruption after the host's last line); each FMU registers an
-    ``atexit`` reset of it, once per library."""
-    import json
-
-    cat = Instance(fmus, "Catenary")
-    cat.close()
-    info = json.loads((Path(fmus["Catenary"][1]) / "resources/python-bundle/BUNDLE.json").read_text())
-    guards = sys.modules[f"_pantocat_fmislave_{info['id']}"]._EXIT_GUARDS
-    library = (Path(fmus["Catenary"][1]) / "binaries/linux64/Catenary.so").resolve()
-    assert str(library) in guards
 
 
 def test_process_exits_cleanly(fmus):

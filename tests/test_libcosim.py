@@ -1,12 +1,12 @@
 """Our scenario and FMUs in a third-party importer: OSP's libcosim (libcosimpy) reads the .ssd and runs it.
 
 libcosim steps fixed-step Jacobi without iteration and does not solve the
-algebraic loop at initialization: it sets the pantograph's contact-force input
-from the catenary's output for a head that is not placed yet (0 N), and the
-pantograph would start 2.4 m above the wire. The pantograph FMU therefore has
-``initial.use_contact_force_input``: set false through libcosim's initial
-values, the pantograph starts at rest under ``initial.contact_force_N`` and the
-catenary in static contact with it, whatever the importer's initialization.
+algebraic loop at initialization. The scenario runs in it as it is
+(``from_ssp_file`` with no other argument: the step is the SSD's OSP annotation):
+the pantograph FMU's default starts it at rest under ``initial.contact_force_N``
+and the catenary in static contact with the head so placed, whatever the
+importer's initialization (our master's scenarios opt into the iterated start in
+their own annotation, which libcosim does not read).
 
 Two comparisons over the same second of the 300 km/h scenario:
 
@@ -35,7 +35,6 @@ from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 
 from pantocat.cosim import run_scenario  # noqa: E402
 from pantocat.en50318 import lowpass  # noqa: E402
-from test_cosim import project_tree  # noqa: E402,F401  (the fixture)
 
 NS = 1_000_000_000
 STEP_S = 1e-3
@@ -50,14 +49,13 @@ def variables(execution, slave):
 
 
 @pytest.fixture(scope="module")
-def libcosim_run(project_tree):  # noqa: F811
+def libcosim_run(project_tree):
     scenario = project_tree / "scenarios" / "en50318_300kmh.ssd"
-    execution = CosimExecution.from_ssp_file(str(scenario), step_size=int(STEP_S * NS))
+    execution = CosimExecution.from_ssp_file(str(scenario))
     catenary = execution.slave_index_from_instance_name("Catenary")
     pantograph = execution.slave_index_from_instance_name("Pantograph")
     force_ref = variables(execution, catenary)["contact_force_N"]
     pan = variables(execution, pantograph)
-    assert execution.boolean_initial_value(pantograph, pan["initial.use_contact_force_input"], False)
     series = CosimObserver.create_time_series()
     last = CosimObserver.create_last_value()
     execution.add_observer(series)

@@ -84,6 +84,48 @@ def test_later_binding_wins_at_the_same_level(fmus, tmp_path):
         assert sc.components["A"].parameters["k"].value == 3.0  # Integer value for a Real
 
 
+def test_values_in_the_master_annotation_are_applied_last(fmus, tmp_path):
+    """An ssv:ParameterSet inside the settings element: values only this master applies (importers
+    that do not read the annotation keep the SSD's bindings), after the SSD's bindings."""
+    comps = components(fmus, tmp_path, A=[{"values": {"k": ("Real", 20.0)}}])
+    path = write_ssd(tmp_path / "s.ssd", comps, CONNECTIONS, settings={"outputs": "A.k B.m"},
+                     system_bindings=[{"values": {"B.m": ("Real", 2.0)}}],
+                     master_values={"A.k": ("Real", 30.0)})
+    with master.read_scenario(path) as sc:
+        assert sc.components["A"].parameters["k"].value == 30.0
+        assert sc.components["B"].parameters["m"].value == 2.0
+        summary = master.simulate(sc, stop_time=0.01)
+    assert dict(zip(summary.results.columns, summary.results.rows[0]))["A.k"] == 30.0  # reached the FMU
+
+
+def test_values_in_the_master_annotation_are_checked(fmus, tmp_path):
+    path = write_ssd(tmp_path / "s.ssd", components(fmus, tmp_path), CONNECTIONS, settings={},
+                     master_values={"A.nope": ("Real", 1.0)})
+    with pytest.raises(UnknownParameterError, match="nope") as err:
+        master.read_scenario(path)
+    assert err.value.file is not None
+    path.write_text(path.read_text().replace("ParameterSet", "ParameterSets"))
+    with pytest.raises(SettingsError, match="only ssv:ParameterSet"):
+        master.read_scenario(path)
+
+
+def test_pack_puts_the_ssd_and_its_files_in_an_ssp(fmus, tmp_path):
+    """archive.pack: SystemStructure.ssd with every FMU and .ssv under resources/; it runs as the SSD."""
+    write_ssv(tmp_path / "p.ssv", {"B.kc": ("Real", "6")})
+    ssd = write_ssd(tmp_path / "loose.ssd", components(fmus, tmp_path), CONNECTIONS,
+                    system_bindings=[{"source": "p.ssv"}],
+                    settings={"stepSize": "0.01", "algorithm": "gauss-seidel"}, stop=0.3)
+    ssp = archive.pack(ssd, tmp_path / "out" / "packed.ssp")
+    with zipfile.ZipFile(ssp) as zf:
+        assert sorted(zf.namelist()) == ["SystemStructure.ssd", "resources/PcmOscillatorA.fmu",
+                                         "resources/PcmOscillatorB.fmu", "resources/p.ssv"]
+    assert master.simulate(ssp).results.rows == master.simulate(ssd).results.rows
+    (tmp_path / "p.ssv").unlink()
+    with pytest.raises(MissingFileError, match="p.ssv"):
+        archive.pack(ssd, tmp_path / "again.ssp")
+    assert not (tmp_path / "again.ssp").exists()
+
+
 def test_packed_ssp_runs_like_the_ssd(fmus, tmp_path):
     folder = tmp_path / "unpacked"
     (folder / "resources").mkdir(parents=True)

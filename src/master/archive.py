@@ -1,4 +1,4 @@
-"""ZIP archives (``.ssp``, ``.fmu``): listed and extracted safely.
+"""ZIP archives (``.ssp``, ``.fmu``): listed and extracted safely; an ``.ssd`` packed as an ``.ssp``.
 
 An entry whose name is absolute, has a drive, or climbs out with ``..`` would be
 written outside the extraction folder ("zip-slip"); such archives are refused
@@ -8,8 +8,10 @@ before anything is written.
 from __future__ import annotations
 
 import os
+import re
 import zipfile
 from pathlib import Path, PurePosixPath, PureWindowsPath
+from xml.etree import ElementTree as ET
 
 from .errors import InvalidScenarioError, MissingFileError, UnsafeArchiveError
 
@@ -61,3 +63,45 @@ def extract(archive: str | Path, dest: str | Path) -> Path:
             if mode and not info.is_dir():
                 os.chmod(target, mode | 0o600)
     return dest
+
+
+_SOURCES = ("{http://ssp-standard.org/SSP1/SystemStructureDescription}Component",
+            "{http://ssp-standard.org/SSP1/SystemStructureDescription}ParameterBinding")
+
+
+def pack(ssd: str | Path, target: str | Path, files: dict[str, Path] | None = None) -> Path:
+    """Pack the scenario ``ssd`` and the files it refers to into the ``.ssp`` archive ``target``.
+
+    The archive holds ``SystemStructure.ssd`` at its root and every FMU and parameter file
+    that a component or binding names by ``source``, under ``resources/`` (the SSD's
+    ``source`` attributes rewritten to match; the rest of the file, comments included, is
+    kept as it is), which is the layout every SSP importer reads. ``files`` maps a file name
+    to the file to pack in its place (e.g. a freshly built FMU); other sources are resolved
+    against the SSD's folder.
+    """
+    ssd, target, files = Path(ssd), Path(target), files or {}
+    text = ssd.read_text(encoding="utf-8")
+    try:
+        root = ET.fromstring(text.encode("utf-8"))
+    except ET.ParseError as err:
+        raise InvalidScenarioError(f"not well-formed XML ({err})", file=ssd) from None
+    entries: dict[str, Path] = {}
+    for element in root.iter():
+        source = element.get("source") if element.tag in _SOURCES else None
+        if source is None:
+            continue
+        name = PurePosixPath(source).name
+        path = files.get(name) or ssd.parent / source
+        if not path.is_file():
+            raise MissingFileError(f"'{source}' not found (looked for {path})", file=ssd, name=source)
+        entries[source] = path
+    for source in entries:
+        text = re.sub(f'source="{re.escape(source)}"', f'source="resources/{PurePosixPath(source).name}"', text)
+    partial = target.with_name(target.name + ".partial")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(partial, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("SystemStructure.ssd", text)
+        for source, path in entries.items():
+            zf.write(path, f"resources/{PurePosixPath(source).name}")
+    os.replace(partial, target)
+    return target

@@ -544,23 +544,7 @@ def _read_ssd(r: _Reader) -> Scenario:
             _bind_component(r, comp, name, bound, where)
     for binding in system.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
         for name, bound, where in _read_binding(r, binding, base, f"ssd:System '{sys_name}'"):
-            if name in sys_connectors:
-                conn = sys_connectors[name]
-                if conn.type is not None and conn.type != bound.type and not (
-                        conn.type == "Real" and bound.type == "Integer"):
-                    raise TypeMismatchError(
-                        f"system connector '{name}' is {conn.type}, the bound value is "
-                        f"{bound.type}", file=where[0], element=where[1], name=name)
-                system_values[name] = bound
-                continue
-            split = _split(components, name)
-            if split is None:
-                raise UnknownParameterError(
-                    f"parameter '{name}' names neither a system connector nor "
-                    f"'component.variable' (components: {', '.join(components)})",
-                    file=where[0], element=where[1], name=name)
-            comp, var = split
-            _bind_component(r, comp, var, bound, where, qualified=name)
+            _bind_system_level(r, components, sys_connectors, system_values, name, bound, where)
 
     # -- default experiment
     experiment = DefaultExperiment()
@@ -580,7 +564,9 @@ def _read_ssd(r: _Reader) -> Scenario:
                             element=f"ssc:Annotation type='{ANNOTATION_TYPE}'")
     settings = MasterSettings()
     if annotations:
-        settings = _read_settings(r, annotations[0])
+        settings, own_values = _read_settings(r, annotations[0])
+        for name, bound, where in own_values:  # after the SSD's bindings: they take precedence
+            _bind_system_level(r, components, sys_connectors, system_values, name, bound, where)
 
     scenario = Scenario(path=r.given, ssd_path=r.ssd, name=sys_name, components=components,
                         connectors=sys_connectors, connections=connections,
@@ -588,6 +574,27 @@ def _read_ssd(r: _Reader) -> Scenario:
                         settings=settings)
     check_settings(scenario, settings, file=r.ssd_name)
     return scenario
+
+
+def _bind_system_level(r, components, sys_connectors, system_values, name: str, bound: BoundValue, where):
+    """Bind ``name`` (a system connector or 'component.variable') as a system-level binding does."""
+    if name in sys_connectors:
+        conn = sys_connectors[name]
+        if conn.type is not None and conn.type != bound.type and not (
+                conn.type == "Real" and bound.type == "Integer"):
+            raise TypeMismatchError(
+                f"system connector '{name}' is {conn.type}, the bound value is "
+                f"{bound.type}", file=where[0], element=where[1], name=name)
+        system_values[name] = bound
+        return
+    split = _split(components, name)
+    if split is None:
+        raise UnknownParameterError(
+            f"parameter '{name}' names neither a system connector nor "
+            f"'component.variable' (components: {', '.join(components)})",
+            file=where[0], element=where[1], name=name)
+    comp, var = split
+    _bind_component(r, comp, var, bound, where, qualified=name)
 
 
 def _split(components: dict[str, Component], qualified: str):
@@ -781,22 +788,28 @@ def _read_binding(r: _Reader, binding: ET.Element, base: Path, owner: str):
     for ps in binding.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
         sets.append((r.ssd_name, ps))
     for shown, ps in sets:
-        for p in ps.findall("ssv:Parameters/ssv:Parameter", NS):
-            pname = p.get("name")
-            pwhere = f"ssv:Parameter '{pname}' (binding of {owner})"
-            if not pname:
-                raise InvalidScenarioError("ssv:Parameter without a name", file=shown,
-                                           element=pwhere)
-            type_, _unit, value_elem = _type_element(p, "ssv")
-            if type_ is None:
-                raise InvalidScenarioError("no value element (ssv:Real, ssv:Integer, ...)",
-                                           file=shown, element=pwhere, name=pname)
-            if type_ == "Binary":
-                raise InvalidScenarioError("ssv:Binary values are not supported", file=shown,
-                                           element=pwhere, name=pname)
-            value = parse_value(value_elem.get("value"), type_, file=shown, element=pwhere,
-                                name=pname)
-            yield prefix + pname, BoundValue(value, type_, f"{shown}: {pwhere}"), (shown, pwhere)
+        for pname, bound, where in _parameter_set_values(ps, shown, owner):
+            yield prefix + pname, bound, where
+
+
+def _parameter_set_values(ps: ET.Element, shown: str, owner: str):
+    """Yield (name, BoundValue, (file, element)) for each ssv:Parameter of an ssv:ParameterSet."""
+    for p in ps.findall("ssv:Parameters/ssv:Parameter", NS):
+        pname = p.get("name")
+        pwhere = f"ssv:Parameter '{pname}' (binding of {owner})"
+        if not pname:
+            raise InvalidScenarioError("ssv:Parameter without a name", file=shown,
+                                       element=pwhere)
+        type_, _unit, value_elem = _type_element(p, "ssv")
+        if type_ is None:
+            raise InvalidScenarioError("no value element (ssv:Real, ssv:Integer, ...)",
+                                       file=shown, element=pwhere, name=pname)
+        if type_ == "Binary":
+            raise InvalidScenarioError("ssv:Binary values are not supported", file=shown,
+                                       element=pwhere, name=pname)
+        value = parse_value(value_elem.get("value"), type_, file=shown, element=pwhere,
+                            name=pname)
+        yield pname, BoundValue(value, type_, f"{shown}: {pwhere}"), (shown, pwhere)
 
 
 def _bind_component(r, comp: Component, var_name: str, bound: BoundValue, where,
@@ -825,7 +838,13 @@ def _bind_component(r, comp: Component, var_name: str, bound: BoundValue, where,
     comp.parameters[var_name] = BoundValue(value, var.type, bound.origin)
 
 
-def _read_settings(r: _Reader, annotation: ET.Element) -> MasterSettings:
+def _read_settings(r: _Reader, annotation: ET.Element):
+    """The master settings, and the parameter values that only this master applies.
+
+    The settings are the attributes of the one element inside the annotation. That element
+    may hold ``ssv:ParameterSet`` elements with 'component.variable' names: values for a
+    master that solves the initialization loop (other importers ignore the annotation).
+    """
     where = f"ssc:Annotation type='{ANNOTATION_TYPE}'"
     children = list(annotation)
     if len(children) != 1:
@@ -841,7 +860,14 @@ def _read_settings(r: _Reader, annotation: ET.Element) -> MasterSettings:
                 file=r.ssd_name, element=where, name=local)
         fname, kind = SETTINGS_ATTRIBUTES[local]
         values[fname] = _setting_value(local, kind, text, origin=where, file=r.ssd_name)
-    return MasterSettings(**values)
+    own_values = []
+    for child in children[0]:
+        if child.tag != _q("ssv", "ParameterSet"):
+            raise SettingsError(
+                f"unexpected element '{child.tag.split('}')[-1]}' in the settings (only "
+                "ssv:ParameterSet)", file=r.ssd_name, element=where)
+        own_values += _parameter_set_values(child, r.ssd_name, where)
+    return MasterSettings(**values), own_values
 
 
 def check_settings(scenario: Scenario, settings: MasterSettings, *, file=None) -> None:

@@ -1,7 +1,9 @@
 """FMI 2.0 co-simulation slaves of the pantocat models on pythonfmu: the shared glue.
 
 The physics stays plain numpy code in the model packages; a slave only maps FMI
-variables onto it. This module gives every slave the same four services:
+variables onto it. This module gives every slave the same services (the FMU's linux64
+binary, ``pantocat/native/fmi2_loader.c``, loads Python in a C host and makes the
+process exit clean in every host):
 
 - **Bundled, isolated model code** (:class:`Bundle`). An FMU carries its model
   packages (``catenary_fmu`` + ``modelkit``, ``pantograph_fmu`` + ``modelkit``) in
@@ -28,12 +30,6 @@ variables onto it. This module gives every slave the same four services:
   the instance, its class and its log queue although the destructor releases them
   again: the host segfaults later in the garbage collector. A guarded failure first
   adds the one reference each that the wrapper will take too many.
-- **A clean process exit** (:func:`guard_library_exit`). pythonfmu's library stays
-  mapped after ``dlclose``; at exit the C++ destructor of its global ``pyState`` runs
-  before the library's ELF destructor, which then assigns to the destroyed
-  ``shared_ptr``: a double free, seen as an intermittent "corrupted double-linked
-  list" abort after the host's last line. Resetting ``pyState`` from a Python
-  ``atexit`` handler, while everything is still alive, makes the later calls no-ops.
 - **FMU state** that is the *whole* internal state, as plain values and numpy
   arrays, with a byte (de)serialisation that never raises inside the wrapper's
   static calls.
@@ -50,7 +46,6 @@ file by path, then asks :func:`pythonfmu_for` and :func:`slave_base` for its bas
 """
 from __future__ import annotations
 
-import atexit
 import ctypes
 import dataclasses
 import hashlib
@@ -63,7 +58,6 @@ import os
 import shutil
 import sys
 import tempfile
-import threading
 import traceback
 from collections import OrderedDict
 from pathlib import Path
@@ -285,43 +279,6 @@ class Bundle:
         return module
 
 
-# -- process exit ----------------------------------------------------------------------------------
-_EXIT_GUARDS: dict[str, ctypes.CDLL] = {}
-
-
-def _finalize_at_exit(library: ctypes.CDLL) -> None:
-    # Only in a Python host, where Python's atexit runs in the process's main thread. Where pythonfmu
-    # started Python itself (a C host), Py_Finalize runs in pythonfmu's own thread: leave it alone there.
-    if threading.current_thread() is threading.main_thread() and threading.get_native_id() == os.getpid():
-        library.finalizePythonInterpreter()
-
-
-def guard_library_exit(resources: str | os.PathLike, model_identifier: str) -> None:
-    """Make pythonfmu's library (Linux, <= 0.7.0) release its global Python state before the process exits.
-
-    ``binaries/linux64/<model>.so`` stays mapped after fmpy's ``freeLibrary``; at exit the static
-    ``shared_ptr<PyState> pyState`` is destroyed by the C++ exit handlers first, then the library's
-    ``__attribute__((destructor))`` calls ``finalizePythonInterpreter()``, which assigns ``nullptr`` to
-    the destroyed pointer and frees the ``PyState`` a second time. Calling ``finalizePythonInterpreter()``
-    from ``atexit`` (once per library; our own ``dlopen`` keeps it loaded until then) frees it once, while
-    it is valid; the later calls then see an empty pointer.
-    """
-    if not sys.platform.startswith("linux"):
-        return
-    path = (Path(resources).parent / "binaries" / "linux64" / f"{model_identifier}.so").resolve()
-    key = str(path)
-    if key in _EXIT_GUARDS or not path.is_file():
-        return
-    try:
-        library = ctypes.CDLL(key)
-        library.finalizePythonInterpreter.restype = None
-        library.finalizePythonInterpreter.argtypes = []
-    except (OSError, AttributeError):
-        return
-    _EXIT_GUARDS[key] = library
-    atexit.register(_finalize_at_exit, library)
-
-
 # -- FMU state (de)serialisation ---------------------------------------------------------------------
 def _flatten(value: Any, prefix: str, arrays: dict, meta: dict) -> None:
     if isinstance(value, SavedState):
@@ -496,7 +453,6 @@ def _make_base(pythonfmu: ModuleType) -> type:
             super().__init__(**kwargs)
             if self._native:
                 forget_resources_path(self.resources)
-                guard_library_exit(self.resources, self.modelName)
             self.bundle = Bundle.open(self.resources, persistent=self._native)
             parameters = self.bundle.import_module("modelkit.parameters")
             self.defaults = parameters.ParameterSet.from_file(Path(self.bundle.root) / self.PARAMETER_FILE)

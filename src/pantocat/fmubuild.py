@@ -3,6 +3,10 @@
     python -m pantocat.fmubuild --out fmus               # Catenary.fmu and Pantograph.fmu (make fmus)
     python -m pantocat.fmubuild --out fmus Pantograph    # one of them
 
+With every model built, the shipped scenarios (``scenarios/*.ssd``) are also packed
+as ``.ssp`` archives next to the FMUs (``fmus/en50318_250kmh.ssp``: the SSD and the
+FMUs just built under ``resources/``), for importers that read only packed SSPs.
+
 For each model the slave script is staged under a module name no other FMU or build
 uses (``pantocat_<model>_<bundle id>``), next to its bundle: the model package and
 ``modelkit`` (sources, parameter file, readme; their absolute imports of each other
@@ -37,6 +41,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 SRC = Path(__file__).resolve().parents[1]
+SCENARIOS = SRC.parent / "scenarios"
 BUNDLED_SUFFIXES = (".py", ".toml", ".md")
 
 
@@ -265,7 +270,45 @@ def documentation(spec: ModelSpec, xml: bytes, info: dict) -> dict[str, str]:
              f"pythonfmu {info['pythonfmu']}. Generated from `modelDescription.xml`.\n\n{variable_table(xml)}\n")
     page = (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{spec.name} FMU</title></head>\n"
             f"<body><pre>\n{html.escape(text)}\n</pre></body></html>\n")
-    return {"documentation/README.md": text, "documentation/_main.html": page}
+    return {"documentation/README.md": text, "documentation/index.html": page}
+
+
+# -- the linux64 binary -------------------------------------------------------------------------------
+LOADER_SOURCE = Path(__file__).resolve().parent / "native" / "fmi2_loader.c"
+
+
+def python_library() -> tuple[str, str]:
+    """libpython's soname and the path of this interpreter's copy (where a C host loads it from)."""
+    import sysconfig
+
+    version = sysconfig.get_config_var("py_version_short")
+    soname = f"libpython{version}{sys.abiflags}.so.1.0"
+    return soname, str(Path(sysconfig.get_config_var("LIBDIR") or sys.base_prefix) / soname)
+
+
+def build_loader(workdir: Path) -> Path:
+    """Compile ``native/fmi2_loader.c``: the FMU's linux64 binary, in front of pythonfmu's library."""
+    import subprocess
+    import sysconfig
+
+    import fmpy
+
+    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(compiler) is None:
+        compiler = "cc"
+    soname, path = python_library()
+    target = workdir / "fmi2_loader.so"
+    command = [compiler, "-shared", "-fPIC", "-O2", "-Wall", "-Wl,-z,nodelete",
+               f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+               f'-DPANTOCAT_PYTHON_LIBRARY="{soname}"', f'-DPANTOCAT_PYTHON_LIBRARY_PATH="{path}"',
+               "-o", str(target), str(LOADER_SOURCE), "-ldl"]
+    try:
+        run = subprocess.run(command, capture_output=True, text=True)
+    except OSError as err:
+        raise BuildError(f"cannot run the C compiler '{compiler}' for the FMU's linux64 binary: {err}") from None
+    if run.returncode != 0:
+        raise BuildError(f"compiling {LOADER_SOURCE.name} failed:\n{run.stderr}")
+    return target
 
 
 # -- building ----------------------------------------------------------------------------------------
@@ -292,13 +335,19 @@ def build(spec: ModelSpec, out: Path) -> Path:
             for name in set(sys.modules) - modules_before:
                 if name.startswith(("pantocat_", "_pantocat_")):
                     del sys.modules[name]
+        loader = build_loader(work) if sys.platform.startswith("linux") else None
+        linux64 = f"binaries/linux64/{spec.name}.so"
         with zipfile.ZipFile(raw) as zin:
             xml = complete_model_description(zin.read("modelDescription.xml"), slave, info["pythonfmu"])
             partial = target.with_suffix(".fmu.partial")
             with zipfile.ZipFile(partial, "w", compression=zipfile.ZIP_DEFLATED) as zout:
                 for item in zin.infolist():
                     data = xml if item.filename == "modelDescription.xml" else zin.read(item)
-                    zout.writestr(item.filename, data, compress_type=zipfile.ZIP_DEFLATED)
+                    name = item.filename
+                    if name == linux64 and loader is not None:  # pythonfmu's library goes behind the loader
+                        name = f"binaries/linux64/{spec.name}.pythonfmu.so"
+                        zout.write(loader, linux64, compress_type=zipfile.ZIP_DEFLATED)
+                    zout.writestr(name, data, compress_type=zipfile.ZIP_DEFLATED)
                 for name, text in documentation(spec, xml, info).items():
                     zout.writestr(name, text, compress_type=zipfile.ZIP_DEFLATED)
     problems = validate(partial)
@@ -323,9 +372,10 @@ def main(argv=None) -> int:
     for name in args.models:
         if name not in MODELS:
             parser.error(f"unknown model '{name}' (choose from {', '.join(MODELS)})")
+    built = {}
     for name in args.models or list(MODELS):
         try:
-            path = build(MODELS[name], Path(args.out))
+            path = built[f"{name}.fmu"] = build(MODELS[name], Path(args.out))
         except BuildError as err:
             print(f"error: {err}", file=sys.stderr)
             return 1
@@ -333,6 +383,12 @@ def main(argv=None) -> int:
             root = ET.fromstring(zf.read("modelDescription.xml"))
         count = len(root.find("ModelVariables"))
         print(f"{path}: {count} variables, {path.stat().st_size / 1024:.0f} KiB, validated")
+    if len(built) == len(MODELS) and SCENARIOS.is_dir():
+        from master.archive import pack
+
+        for ssd in sorted(SCENARIOS.glob("*.ssd")):
+            path = pack(ssd, Path(args.out) / f"{ssd.stem}.ssp", built)
+            print(f"{path}: {ssd.name} with its FMUs, {path.stat().st_size / 1024:.0f} KiB")
     return 0
 
 

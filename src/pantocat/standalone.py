@@ -16,7 +16,6 @@ import pandas as pd
 
 import catenary_fmu
 from catenary_fmu.geometry import CONTACT_W
-from catenary_fmu.initial import StaticContactSolver
 from modelkit.integrators import GeneralizedAlpha
 from pantograph_fmu.lumped import LumpedPantograph, PantographDynamics
 
@@ -70,14 +69,11 @@ def simulate(catenary_params, pantograph_params, progress: bool = False) -> RunR
     h = catenary.scheme.h
     n_steps = int(np.floor((x_end - x_start) / (speed * h) + 1e-9))
 
-    if pantograph_params["initial.use_contact_force_input"]:
-        force, displacement, q = static_contact(catenary, model, x_start)
-        pan_state = pantograph.state_at_rest(force)
-        pan_state.position[:] = q
-    else:  # at rest under the given force, the catenary in static contact with the head so placed
-        pan_state = pantograph.state_at_rest(pantograph_params["initial.contact_force_N"])
-        contact = StaticContactSolver(catenary).solve(x_start, float(pan_state.position[0]))
-        force, displacement = contact.force_N, contact.displacement
+    # Strongly coupled, this solver solves the initialization loop itself: the exact static contact,
+    # whatever initial.use_contact_force_input asks of the FMU (how the FMU starts where a master does not).
+    force, displacement, q = static_contact(catenary, model, x_start)
+    pan_state = pantograph.state_at_rest(force)
+    pan_state.position[:] = q
     cat_state = catenary.state_at_rest(displacement, contact_force=force, contact_position=x_start)
 
     static = catenary.shape.displacement

@@ -80,13 +80,15 @@ def write_ssv(path: Path, values: dict) -> Path:
 
 def write_ssd(path: Path, components: list[dict], connections: list[tuple], *,
               settings: dict | None = None, start: float | None = 0.0,
-              stop: float | None = 1.0, system_connectors=(), system_bindings=()) -> Path:
+              stop: float | None = 1.0, system_connectors=(), system_bindings=(),
+              master_values: dict | None = None) -> Path:
     """Write an SSD.
 
     components: [{"name", "source", "connectors": [(name, kind, type)], "bindings": [...]}]
       a binding is {"source": "x.ssv"} or {"values": {name: (type, value)}} (+ "prefix");
     connections: [("A.x", "B.x_in")], a name without a dot is a system connector;
-    settings: attributes of the master annotation.
+    settings: attributes of the master annotation;
+    master_values: {"A.k": (type, value)}, an ssv:ParameterSet inside it (values only this master applies).
     """
     root = ET.Element(f"{{{SSD}}}SystemStructureDescription",
                       {"version": "1.0", "name": path.stem})
@@ -128,7 +130,9 @@ def write_ssd(path: Path, components: list[dict], connections: list[tuple], *,
     if settings is not None:
         anns = _e(system, SSD, "Annotations")
         ann = _e(anns, SSC, "Annotation", type="org.pantocat.master")
-        _e(ann, PC, "Master", **settings)
+        settings_element = _e(ann, PC, "Master", **settings)
+        if master_values:
+            _parameter_set(settings_element, master_values)
     if start is not None or stop is not None:
         _e(root, SSD, "DefaultExperiment", startTime=start, stopTime=stop)
     ET.ElementTree(root).write(path, xml_declaration=True, encoding="UTF-8")

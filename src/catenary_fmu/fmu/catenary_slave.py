@@ -20,6 +20,11 @@ PANTOCAT_VERSION = None  # likewise
 
 MAX_SPANS = 20           # uplift_support_m[1..MAX_SPANS + 1] are declared; geometry.n_spans is limited to this
 STEPPERS_KEPT = 4        # time steppers (one per communication step size) kept factorised
+# Start value of head_height_m: the EN 50318 reference pantograph's head at rest under its
+# initial.contact_force_N (116.4 N), (F0 - F)/k2 - F/k1 = 3.6/50 - 116.4/4200 m. A master that
+# does not set the inputs before initialization (fmpy's SSP runner) starts the catenary in static
+# contact with the head where that pantograph starts (tests/test_importers.py checks the two agree).
+HEAD_AT_REST_M = 0.04428571428571428
 
 
 def _support():
@@ -68,9 +73,11 @@ class Catenary(_fmislave.slave_base(_pythonfmu)):
         self.add_input("pantograph_position_m", 0.0,
                        "position of the pantograph along the track at the END of the communication step "
                        "(0 at the first support; the wires reach termination_length_m beyond the end supports)")
-        self.add_input("head_height_m", 0.0,
+        self.add_input("head_height_m", HEAD_AT_REST_M,
                        "pantograph head height at the END of the communication step, upwards from the nominal "
-                       "contact-wire height (the physics' datum); prescribed within the step")
+                       "contact-wire height (the physics' datum); prescribed within the step. Its value at "
+                       "exitInitializationMode places the head for the initial static contact; the start value is "
+                       "where the EN 50318 reference pantograph starts (at rest under 116.4 N)")
         self.add_input("head_velocity_m_per_s", 0.0,
                        "pantograph head velocity; accepted but not used: the penalty contact law uses the head "
                        "position only")
