@@ -91,7 +91,7 @@ def foreign_runs(packed, tmp_path_factory):
     rows = len(pd.read_csv(out / "results.csv")) if (out / "results.csv").is_file() else 0
     runs.append(run_foreign_host(packed[250], home, 0.5))
     bundles = sorted(p.name for p in (home / ".cache" / "pantocat" / "fmu-bundles").iterdir())
-    return {"runs": runs, "pantocat": pantocat, "pantocat_rows": rows, "bundles": bundles}
+    return {"runs": runs, "pantocat": pantocat, "pantocat_rows": rows, "bundles": bundles, "home": home}
 
 
 def test_fmus_run_again_and_again_in_a_host_without_pantocat(foreign_runs):
@@ -101,6 +101,18 @@ def test_fmus_run_again_and_again_in_a_host_without_pantocat(foreign_runs):
     assert len(foreign_runs["bundles"]) == 2  # one persistent copy per FMU build, shared by all the runs
     assert foreign_runs["pantocat"].returncode == 0, foreign_runs["pantocat"].stderr[-3000:]
     assert foreign_runs["pantocat_rows"] == 101  # pantocat's master ran on the same cache, t = 0 .. 0.1 s
+
+
+def test_a_damaged_compile_cache_is_rebuilt(foreign_runs, packed):
+    """numba's cache files cut short (as a full disk might leave them): the FMU deletes them, compiles
+    anew and runs on, with the same numbers; the next load has a sound cache again."""
+    cached = sorted((foreign_runs["home"] / ".cache").rglob("__pycache__/*.nb[ic]"))
+    assert len(cached) >= 10
+    for path in cached:
+        path.write_bytes(path.read_bytes()[:20])
+    assert np.array_equal(run_foreign_host(packed[250], foreign_runs["home"], 0.5), foreign_runs["runs"][0])
+    rebuilt = sorted((foreign_runs["home"] / ".cache").rglob("__pycache__/*.nb[ic]"))
+    assert len(rebuilt) >= 10 and all(path.stat().st_size > 20 for path in rebuilt if path.suffix == ".nbc")
 
 
 def test_fmpy_ssp_runner_gives_a_physical_contact_force(foreign_runs, project_tree, tmp_path):

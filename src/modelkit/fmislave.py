@@ -256,6 +256,21 @@ class Bundle:
                 module.__path__[:] = [str(self.root) + entry[len(old):] if entry.startswith(old) else entry
                                       for entry in module.__path__]
 
+    def discard_damaged_compile_cache(self, err: BaseException) -> bool:
+        """If ``err`` arose while numba loaded its on-disk cache, delete the bundle's cache files.
+
+        numba writes its cache atomically, but a file damaged on disk (or by hand) makes every
+        later load fail. Returns whether ``err`` was such a failure (and files were deleted):
+        the caller repeats the call, and numba compiles and writes the cache anew.
+        """
+        frames = traceback.extract_tb(err.__traceback__)
+        if not any(Path(f.filename).parts[-3:] == ("numba", "core", "caching.py") for f in frames):
+            return False
+        damaged = [path for pattern in ("*.nbi", "*.nbc") for path in self.root.rglob(f"__pycache__/{pattern}")]
+        for path in damaged:
+            path.unlink(missing_ok=True)
+        return bool(damaged)
+
     def require(self) -> None:
         """Import the third-party packages the model needs, with a message that says what is missing."""
         for name in self.info.get("requires", ()):
@@ -642,10 +657,22 @@ def _make_base(pythonfmu: ModuleType) -> type:
         # -- guarded entry points (called by the native wrapper) ------------------------------------------
         def _guard(self, what: str, function: Callable, *args):
             try:
-                return function(*args)
+                return self._with_sound_compile_cache(what, function, *args)
             except Exception as err:  # reported, then raised: pythonfmu answers fmi2Fatal
                 self._report(what, err)
                 raise
+
+        def _with_sound_compile_cache(self, what: str, function: Callable, *args):
+            """``function(*args)``, once more after deleting numba's cache if loading it failed."""
+            try:
+                return function(*args)
+            except Exception as err:
+                if not self.bundle.discard_damaged_compile_cache(err):
+                    raise
+                self.log(f"{self.instance_name}: {what}: numba's compile cache in {self.bundle.root} could not "
+                         f"be loaded ({type(err).__name__}: {err}); it was deleted, and the call is repeated "
+                         f"with the kernels compiled anew", Fmi2Status.warning, "logStatusWarning")
+            return function(*args)
 
         def _report(self, what: str, err: Exception) -> None:
             if type(err).__name__ in _CLEAN_ERRORS:
@@ -690,7 +717,7 @@ def _make_base(pythonfmu: ModuleType) -> type:
                 if abs(t - self.time) > 1e-9 * max(1.0, abs(t)):
                     self.warn_once("time", f"doStep at t = {t!r} s, but the FMU is at t = {self.time!r} s "
                                            f"(continuing from its own state)")
-                self.advance(t, h)
+                self._with_sound_compile_cache("doStep", self.advance, t, h)
                 self.time = t + h
                 return True
             except StepDiscarded as err:  # pythonfmu answers False with fmi2Discard

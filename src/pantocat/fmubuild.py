@@ -386,8 +386,14 @@ def main(argv=None) -> int:
     if len(built) == len(MODELS) and SCENARIOS.is_dir():
         from master.archive import pack
 
+        from master.errors import ScenarioError
+
         for ssd in sorted(SCENARIOS.glob("*.ssd")):
-            path = pack(ssd, Path(args.out) / f"{ssd.stem}.ssp", built)
+            try:
+                path = pack(ssd, Path(args.out) / f"{ssd.stem}.ssp", built)
+            except (ScenarioError, OSError) as err:
+                print(f"error: packing {ssd}: {err}", file=sys.stderr)
+                return 1
             print(f"{path}: {ssd.name} with its FMUs, {path.stat().st_size / 1024:.0f} KiB")
     return 0
 
