@@ -474,12 +474,3 @@ def test_every_instance_leaves_the_hosts_import_path_alone(fmus):
     finally:
         for instance in instances:
             instance.close()
-
-
-def test_step_size_cache_examples():
-    """StepSizeCache (one stepper per step size; round-off differences share one): its doctest."""
-    import doctest
-
-    from modelkit import fmislave
-    failures, tried = doctest.testmod(fmislave)
-    assert tried > 0 and failures == 0

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from modelkit.errors import ModelError
 from modelkit.integrators import GeneralizedAlpha
 from . import kernels
 from .assembly import hermite
@@ -33,7 +34,7 @@ from .geometry import CONTACT_V, CONTACT_VSLOPE, CONTACT_W, CONTACT_WSLOPE
 from .statics import StaticShape, factorize, solve
 from .structure import Structure
 
-class ContactSolveError(RuntimeError):
+class ContactSolveError(ModelError, RuntimeError):
     """The active-set iteration of a step did not settle (droppers and contact cycling)."""
 
 

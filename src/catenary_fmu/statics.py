@@ -21,12 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from modelkit.errors import ModelError
+
 from .blocksolve import BlockTridiagonal
 from .geometry import CONTACT_W
 from .structure import Structure
 
 
-class ShapeFindingError(RuntimeError):
+class ShapeFindingError(ModelError, RuntimeError):
     """The static shape cannot be found (no convergence, or a dropper would be slack)."""
 
 

@@ -23,8 +23,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+from .errors import ModelError
 
-class ParameterError(ValueError):
+
+class ParameterError(ModelError, ValueError):
     """A parameter file or an override that cannot be used; the message names the key."""
 
 

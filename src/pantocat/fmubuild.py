@@ -97,7 +97,7 @@ def _bundled_files(package: str) -> list[Path]:
 def bundled_source(text: str, rel: Path, packages: tuple[str, ...]) -> str:
     """``text`` of the module at ``rel`` (under src/) with its absolute imports of ``packages`` relative.
 
-    In the FMU the bundled packages are subpackages of one package (see ``modelkit.fmislave.Bundle``),
+    In the FMU the bundled packages are subpackages of one package (see ``modelkit.bundle.Bundle``),
     so ``from modelkit.integrators import X`` in ``catenary_fmu/dynamics.py`` becomes
     ``from ..modelkit.integrators import X``.
 
@@ -118,9 +118,34 @@ def bundled_source(text: str, rel: Path, packages: tuple[str, ...]) -> str:
     return "".join(lines)
 
 
+# Written into each slave script at LOADER_MARK: the one place that knows how a slave script finds
+# its bundle. It runs again at every instantiation (pythonfmu's native side re-executes the script).
+LOADER_MARK = "# (pantocat.fmubuild writes the bundle loader here: _slave_support())"
+BUNDLE_LOADER = '''
+def _slave_support():
+    """``modelkit.fmislave`` of this FMU's bundle, on the pythonfmu the FMU runs on (imported once).
+
+    The bundle's package is made at the folder the FMU was extracted to; ``modelkit.bundle``
+    may point it at a persistent copy when the slave is instantiated."""
+    import importlib
+    import sys
+    import types
+    from pathlib import Path
+
+    package = f"_pantocat_bundle_{BUNDLE_ID}"
+    resources = Path(__file__).resolve().parent
+    if package not in sys.modules:
+        sys.modules[package] = types.ModuleType(package, f"FMU bundle {BUNDLE_ID}")
+        sys.modules[package].__path__ = [str(resources / "python-bundle")]
+    bundle = importlib.import_module(f"{package}.modelkit.bundle")
+    return bundle.import_injected(f"{package}.modelkit.fmislave",
+                                  pythonfmu=bundle.pythonfmu_for(resources, BUNDLE_ID))
+'''.strip()
+
+
 def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
     """Write the slave script, its bundle and requirements into ``workdir``; return the script and bundle info."""
-    from modelkit.fmislave import BUNDLE_DIR, BUNDLE_INFO
+    from modelkit.bundle import BUNDLE_DIR, BUNDLE_INFO
 
     bundle = workdir / BUNDLE_DIR
     manifest = {}
@@ -138,14 +163,16 @@ def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
     template = (SRC / spec.slave).read_text(encoding="utf-8")
     version = pantocat_version()
     identity = json.dumps({"model": spec.name, "manifest": manifest, "version": version,
-                           "slave": hashlib.sha256(template.encode()).hexdigest(),
+                           "slave": hashlib.sha256((template + BUNDLE_LOADER).encode()).hexdigest(),
                            "pythonfmu": _version("pythonfmu")}, sort_keys=True)
     bundle_id = hashlib.sha256(identity.encode()).hexdigest()[:12]
     info = {"id": bundle_id, "model": spec.name, "version": version, "packages": list(spec.packages),
             "requires": list(spec.requires), "pythonfmu": _version("pythonfmu"), "manifest": manifest}
     (bundle / BUNDLE_INFO).write_text(json.dumps(info, indent=1), encoding="utf-8")
 
-    script = template
+    if template.count(LOADER_MARK) != 1:
+        raise BuildError(f"{spec.slave}: expected the line '{LOADER_MARK}' exactly once")
+    script = template.replace(LOADER_MARK, BUNDLE_LOADER)
     for line, value in (("BUNDLE_ID = None", bundle_id), ("PANTOCAT_VERSION = None", version)):
         if script.count(line) != 1:
             raise BuildError(f"{spec.slave}: expected exactly one line starting '{line}'")
@@ -190,7 +217,7 @@ def _number(value, integer: bool) -> str:
 
 def complete_model_description(xml: bytes, slave, pythonfmu_version: str) -> bytes:
     """``modelDescription.xml`` of pythonfmu plus units, bounds and the ModelStructure of ``slave``."""
-    from modelkit.fmislave import UNIT_DEFINITIONS
+    from modelkit.units import UNIT_DEFINITIONS
 
     root = ET.fromstring(xml)
     _strip_whitespace(root)
@@ -219,7 +246,7 @@ def complete_model_description(xml: bytes, slave, pythonfmu_version: str) -> byt
 
     unknown = sorted(units - set(UNIT_DEFINITIONS))
     if unknown:
-        raise BuildError(f"no unit definition for {', '.join(unknown)} (add it to modelkit.fmislave.UNIT_DEFINITIONS)")
+        raise BuildError(f"no unit definition for {', '.join(unknown)} (add it to modelkit.units.UNIT_DEFINITIONS)")
     definitions = ET.Element("UnitDefinitions")
     for unit in sorted(units):
         exponents = {k: v for k, v in UNIT_DEFINITIONS[unit].items() if k != "factor"}

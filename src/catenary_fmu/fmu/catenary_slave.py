@@ -2,17 +2,14 @@
 
 ``pantocat.fmubuild`` (``make fmus``) copies this file into the FMU as
 ``resources/pantocat_catenary_<bundle id>.py`` (a module name no other FMU or build
-uses) and fills in ``BUNDLE_ID``; the model packages travel in
-``resources/python-bundle`` and are imported in isolation by ``modelkit.fmislave``.
+uses), fills in ``BUNDLE_ID`` and writes the bundle loader in; the model packages
+travel in ``resources/python-bundle`` and are imported in isolation (``modelkit.bundle``).
 Interface and behaviour: ``src/catenary_fmu/fmu/README.md``.
 
 Keep module-level code free of file access: pythonfmu's native side executes this
 file a second time on every instantiation, in the namespace of the first import.
 """
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 
 BUNDLE_ID = None         # set by pantocat.fmubuild in the FMU's copy of this file
@@ -27,35 +24,18 @@ STEPPERS_KEPT = 4        # time steppers (one per communication step size) kept 
 HEAD_AT_REST_M = 0.04428571428571428
 
 
-def _support():
-    """``modelkit/fmislave.py`` of this FMU's bundle, loaded once per process under a unique name.
-
-    Every slave script carries this loader itself: it is what brings in the shared code.
-    """
-    name = f"_pantocat_fmislave_{BUNDLE_ID}"
-    module = sys.modules.get(name)
-    if module is None:
-        path = Path(__file__).resolve().parent / "python-bundle" / "modelkit" / "fmislave.py"
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        try:
-            spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[name]
-            raise
-    return module
+# (pantocat.fmubuild writes the bundle loader here: _slave_support())
 
 
-_fmislave = _support()
-_pythonfmu = _fmislave.pythonfmu_for(Path(__file__).resolve().parent, BUNDLE_ID)
+_fmislave = _slave_support()
+_pythonfmu = _fmislave.pythonfmu
 
 # Parameters that do not change the static state (so the initial outputs do not depend on them).
 _DYNAMIC_ONLY = {"damping.rayleigh_mass_per_s", "damping.rayleigh_stiffness_s", "solver.integrator",
                  "solver.time_step_s", "solver.hht_alpha", "solver.max_active_set_iterations"}
 
 
-class Catenary(_fmislave.slave_base(_pythonfmu)):
+class Catenary(_fmislave.BundledSlave):
     """Finite-element simple catenary with bilinear droppers, steady arms and a moving penalty contact."""
 
     description = ("pantocat catenary: finite-element simple catenary (EN 50318:2002 reference by default) "

@@ -1,17 +1,14 @@
 """FMI 2.0 co-simulation slave ``Pantograph``: maps FMI variables onto ``pantograph_fmu.lumped``.
 
 ``pantocat.fmubuild`` (``make fmus``) copies this file into the FMU as
-``resources/pantocat_pantograph_<bundle id>.py`` and fills in ``BUNDLE_ID``; the
-model packages travel in ``resources/python-bundle`` and are imported in isolation
-by ``modelkit.fmislave``. Interface and behaviour: ``src/pantograph_fmu/fmu/README.md``.
+``resources/pantocat_pantograph_<bundle id>.py``, fills in ``BUNDLE_ID`` and writes
+the bundle loader in; the model packages travel in ``resources/python-bundle`` and are
+imported in isolation (``modelkit.bundle``). Interface and behaviour: ``src/pantograph_fmu/fmu/README.md``.
 
 Keep module-level code free of file access: pythonfmu's native side executes this
 file a second time on every instantiation, in the namespace of the first import.
 """
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 
 BUNDLE_ID = None         # set by pantocat.fmubuild in the FMU's copy of this file
@@ -20,28 +17,11 @@ PANTOCAT_VERSION = None  # likewise
 STEPPERS_KEPT = 4
 
 
-def _support():
-    """``modelkit/fmislave.py`` of this FMU's bundle, loaded once per process under a unique name.
-
-    Every slave script carries this loader itself: it is what brings in the shared code.
-    """
-    name = f"_pantocat_fmislave_{BUNDLE_ID}"
-    module = sys.modules.get(name)
-    if module is None:
-        path = Path(__file__).resolve().parent / "python-bundle" / "modelkit" / "fmislave.py"
-        spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        try:
-            spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[name]
-            raise
-    return module
+# (pantocat.fmubuild writes the bundle loader here: _slave_support())
 
 
-_fmislave = _support()
-_pythonfmu = _fmislave.pythonfmu_for(Path(__file__).resolve().parent, BUNDLE_ID)
+_fmislave = _slave_support()
+_pythonfmu = _fmislave.pythonfmu
 
 # Inputs for the multibody pantograph and rail vehicle to come (and force tables): external vertical
 # forces on head and frame, and the base the frame stands on moving with the vehicle roof.
@@ -58,7 +38,7 @@ _STATIC = ["contact_force_N", *_EXTERNAL, "head.stiffness_N_per_m", "frame.stiff
            "uplift.static_force_N", "initial.use_contact_force_input", "initial.contact_force_N"]
 
 
-class Pantograph(_fmislave.slave_base(_pythonfmu)):
+class Pantograph(_fmislave.BundledSlave):
     """EN 50318 reference pantograph: two lumped masses on springs and dampers, static uplift on the frame."""
 
     description = ("pantocat pantograph: EN 50318:2002 two-mass reference pantograph (head and frame), "

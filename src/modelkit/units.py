@@ -1,0 +1,45 @@
+"""Units from variable names: the parameter files' convention is that the unit is the suffix.
+
+>>> unit_of("contact_wire.tension_N"), unit_of("uplift_support_m[3]"), strip_unit("tension_N")
+('N', 'm', 'tension')
+"""
+from __future__ import annotations
+
+# Unit from the suffix of a name (the parameter files' convention); longest suffix first.
+_UNIT_SUFFIXES = (
+    ("_kg_per_m", "kg/m"), ("_Ns_per_m", "N.s/m"), ("_N_per_m", "N/m"), ("_m_per_s", "m/s"),
+    ("_per_s", "1/s"), ("_Nm2", "N.m2"), ("_kmh", "km/h"), ("_rad", "rad"), ("_kg", "kg"),
+    ("_N", "N"), ("_m", "m"), ("_s", "s"),
+)
+# FMI 2.0 UnitDefinitions: SI base-unit exponents (and factor) of every unit used.
+UNIT_DEFINITIONS = {
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "km/h": {"m": 1, "s": -1, "factor": 1 / 3.6},
+    "kg": {"kg": 1},
+    "kg/m": {"kg": 1, "m": -1},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.m2": {"kg": 1, "m": 3, "s": -2},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "rad": {"rad": 1},
+}
+
+
+def strip_unit(name: str) -> str:
+    """``name`` without its unit suffix (``tension_N`` → ``tension``)."""
+    for suffix, _ in _UNIT_SUFFIXES:
+        if name.endswith(suffix) and len(name) > len(suffix):
+            return name[: -len(suffix)]
+    return name
+
+
+def unit_of(name: str) -> str | None:
+    """The unit a variable name announces by its suffix (``contact_wire.tension_N`` → ``N``)."""
+    base = name.split("[", 1)[0]
+    for suffix, unit in _UNIT_SUFFIXES:
+        if base.endswith(suffix):
+            return unit
+    return None
