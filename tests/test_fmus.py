@@ -474,3 +474,18 @@ def test_every_instance_leaves_the_hosts_import_path_alone(fmus):
     finally:
         for instance in instances:
             instance.close()
+
+
+@pytest.mark.parametrize("model", ["Catenary", "Pantograph"])
+def test_many_instances_keep_the_slave_modules_namespace(fmus, model):
+    """pythonfmu executes the slave script again at every instantiation and releases a reference to its
+    module's namespace that it does not own; the script gives it back. Forty instances in one process
+    all start, and the namespace's reference count never falls (without the fix the Pantograph's runs
+    down by one per instance and its namespace is freed at the third)."""
+    counts = []
+    for i in range(40):
+        instance = Instance(fmus, model, name=f"many{i}")
+        module = next(m for n, m in sys.modules.items() if n.startswith(f"pantocat_{model.lower()}_"))
+        counts.append(sys.getrefcount(module.__dict__))
+        instance.close()
+    assert all(later >= earlier for earlier, later in zip(counts, counts[1:])), counts

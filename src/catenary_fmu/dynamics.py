@@ -26,15 +26,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from modelkit.errors import ModelError
 from modelkit.integrators import GeneralizedAlpha
+from modelkit.model import StepMayShrink
 from . import kernels
 from .assembly import hermite
 from .geometry import CONTACT_V, CONTACT_VSLOPE, CONTACT_W, CONTACT_WSLOPE
 from .statics import StaticShape, factorize, solve
 from .structure import Structure
 
-class ContactSolveError(ModelError, RuntimeError):
+class ContactSolveError(StepMayShrink, RuntimeError):
     """The active-set iteration of a step did not settle (droppers and contact cycling)."""
 
 

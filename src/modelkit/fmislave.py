@@ -1,7 +1,7 @@
 """The base class of the pantocat FMI 2.0 co-simulation slaves on pythonfmu.
 
 The physics stays plain numpy code in the model packages; a slave only maps FMI
-variables onto it. :class:`BundledSlave` gives every slave the same services; the
+variables onto it. :class:`ModelSlave` gives every slave the same services; the
 bundle of model code each FMU carries is :mod:`modelkit.bundle`, its saved states
 :mod:`modelkit.fmustate`, the units of its variables :mod:`modelkit.units` (and the
 FMU's linux64 binary, ``pantocat/native/fmi2_loader.c``, loads Python in a C host and
@@ -9,8 +9,8 @@ makes the process exit clean in every host).
 
 - **Parameters from the model's parameter file**, one FMI parameter per entry, checked
   as ``pantocat --set`` checks them, and the model rebuilt only when they change
-  (:meth:`BundledSlave.model_for`).
-- **Errors that reach the host as a status, not a crash** (:meth:`BundledSlave._guard`).
+  (:meth:`ModelSlave.model_for`).
+- **Errors that reach the host as a status, not a crash** (:meth:`ModelSlave._guard`).
   Every entry point the native wrapper calls logs the reason of a failure
   (status error, category ``logStatusError``) and re-raises. pythonfmu 0.7.0 turns
   any Python exception into ``fmi2Fatal`` (there is no way to return ``fmi2Error``
@@ -34,13 +34,14 @@ from __future__ import annotations
 import ctypes
 import math
 import traceback
-from collections import OrderedDict
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from .bundle import Bundle, forget_resources_path
 from .errors import ModelError
 from .fmustate import SavedState, state_from_bytes, state_to_bytes
+from .model import StepMayShrink
 from .units import strip_unit, unit_of
 
 # The pythonfmu this FMU runs on: put here by the slave script's loader before this module runs
@@ -57,66 +58,68 @@ Fmi2Status = pythonfmu.enums.Fmi2Status
 class SlaveError(ModelError, RuntimeError):
     """A request the slave refuses (bad input, wrong call order); the message says why."""
 
+
 INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED = "instantiated", "initialization", "stepping", "terminated"
 
-
-class StepDiscarded(SlaveError):
-    """A step that failed where a smaller one may succeed (an iteration that did not settle):
-    ``doStep`` logs why and answers fmi2Discard, leaving the state at the step start, so
-    that a master can roll back and retry it smaller."""
+# In an output's ``depends_on``: every parameter of the file but the slave's DYNAMIC_PARAMETERS.
+PARAMETERS = "<parameters>"
 
 
-class StepSizeCache:
-    """Time steppers by communication step size (an implicit stepper's effective matrix depends
-    on it), the ``kept`` most recently used ones kept.
-
-    Step sizes within ``SAME`` (relative) of a kept one are taken as that one: a master that
-    adds up its steps lands on the stop time with a last step that differs from the others
-    by round-off only, which is no reason to factorise the model again.
-
-    >>> cache = StepSizeCache(kept=1)
-    >>> cache.get(1e-3, lambda h: f"stepper {h}"), cache.get(5e-4, lambda h: f"stepper {h}")
-    ('stepper 0.001', 'stepper 0.0005')
-    >>> len(cache), cache.get(5e-4 * (1 + 1e-13), lambda h: "a new one")
-    (1, 'stepper 0.0005')
-    """
-
-    SAME = 1e-9
-
-    def __init__(self, kept: int, initial: dict | None = None):
-        self.kept = kept
-        self._steppers = OrderedDict(initial or {})
-
-    def __len__(self) -> int:
-        return len(self._steppers)
-
-    def get(self, h: float, build: Callable[[float], Any]):
-        stepper = self._steppers.get(h)
-        if stepper is None:
-            for kept, candidate in self._steppers.items():
-                if abs(kept - h) <= self.SAME * kept:
-                    h, stepper = kept, candidate
-                    break
-        if stepper is not None:
-            self._steppers.move_to_end(h)
-            return stepper
-        stepper = self._steppers[h] = build(h)
-        while len(self._steppers) > self.kept:
-            self._steppers.popitem(last=False)
-        return stepper
+# -- the variable table ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Input:
+    """A Real input; ``start`` may be a function of the parameter file's defaults."""
+    name: str
+    start: float | Callable[[Any], float]
+    description: str
 
 
-class BundledSlave(Fmi2Slave):
-    """Base of the pantocat slaves: parameters from a parameter file, guarded entry points, FMU state.
+@dataclass(frozen=True)
+class Output:
+    """An output of the model (``model.outputs(state)[name]``): Real, or an Integer with ``kind="Integer"``.
 
-    Subclasses set ``PARAMETER_FILE`` (relative to the bundle) and implement
-    ``initial_outputs()`` (outputs from parameters and inputs in initialization
-    mode), ``start()`` (exit initialization mode: build the model, set the initial
-    state), ``advance(t, h)`` (one communication step) and ``capture()`` /
-    ``restore(state)`` (the whole internal state as plain values and arrays).
+    With ``size``, the Real outputs ``name[1]`` … ``name[size]`` (``description`` a function of k),
+    filled from the model's list in order (entries past its length stay 0). ``depends_on``: the
+    inputs and parameters its initial value depends on (``PARAMETERS``: all but DYNAMIC_PARAMETERS)."""
+    name: str
+    description: str | Callable[[int], str]
+    depends_on: tuple[str, ...] = ()
+    size: int | None = None
+    kind: str = "Real"
+
+
+@dataclass(frozen=True)
+class CalculatedParameter:
+    """An Integer calculated parameter, ``value(values)`` of the current inputs and parameters."""
+    name: str
+    value: Callable[[dict], int]
+    description: str
+    depends_on: tuple[str, ...] = ()
+
+
+class ModelSlave(Fmi2Slave):
+    """Base of the pantocat slaves: a model of the ``modelkit.model`` protocol behind a variable table.
+
+    A slave script sets, and does nothing else:
+
+    - ``PARAMETER_FILE`` (relative to the bundle): every entry becomes an FMI parameter;
+    - ``MODEL``: ``"package.module:Class"`` in the bundle, the model;
+    - ``VARIABLES``: the :class:`Input`, :class:`Output` and :class:`CalculatedParameter`
+      declarations, in value-reference order (the parameters follow them);
+    - ``LIMITS`` (``{parameter: (largest value, why)}``) for what the interface bounds, and
+      ``DYNAMIC_PARAMETERS``, the parameters the initial outputs do not depend on;
+    - ``description``, ``version``, ``default_experiment`` for the model description.
+
+    In initialization mode the outputs are the initial state's for the current parameters and
+    inputs; ``exitInitializationMode`` sets that state; ``doStep`` steps it; an FMU state holds
+    it by reference (a model's state is a value).
     """
 
     PARAMETER_FILE: str = ""
+    MODEL: str = ""
+    VARIABLES: tuple = ()
+    LIMITS: dict[str, tuple[float, str]] = {}
+    DYNAMIC_PARAMETERS: frozenset[str] = frozenset()
     author = "pantocat contributors"
 
     def __init__(self, **kwargs):
@@ -147,8 +150,51 @@ class BundledSlave(Fmi2Slave):
         self._real_inputs: dict[int, str] = {}                 # value reference -> name
         self._input_vr: dict[str, int] = {}                    # name -> value reference
         self._parameters_saved: dict | None = None              # see _parameters_for_state
+        self.state = None                                       # the model's state once initialized
+        self.discrete_values: dict[str, int] = {}              # Integer outputs, by name
+        self._scalar_outputs: list[tuple[str, int]] = []       # Real outputs: (name, vr)
+        self._vector_outputs: list[tuple[str, int]] = []       # sized Real outputs: (name, vr of [1])
+        self._declare(self.VARIABLES)
+        self.add_parameters(limits={name: limit for name, (limit, _) in self.LIMITS.items()})
 
     # -- declaring variables -----------------------------------------------------------------------
+    def _declare(self, table) -> None:
+        for item in table:
+            if isinstance(item, Input):
+                self.add_input(item.name, item.start(self.defaults) if callable(item.start) else item.start,
+                               item.description)
+            elif isinstance(item, CalculatedParameter):
+                self.add_calculated_parameter(item.name, (lambda value: lambda: value(self.values))(item.value),
+                                              item.description, depends_on=item.depends_on)
+            elif item.kind == "Integer":
+                self.discrete_values[item.name] = 0
+                self.add_discrete_output(item.name, (lambda name: lambda: self.discrete_values[name])(item.name),
+                                         item.description, depends_on=self._dependencies(item.depends_on))
+            elif item.size is None:
+                vr = self.add_real_output(item.name, item.description, self._dependencies(item.depends_on))
+                self._scalar_outputs.append((item.name, vr))
+            else:
+                refs = [self.add_real_output(f"{item.name}[{k}]", item.description(k),
+                                             self._dependencies(item.depends_on))
+                        for k in range(1, item.size + 1)]
+                assert refs == list(range(refs[0], refs[0] + item.size))  # one slice of the table
+                self._vector_outputs.append((item.name, refs[0]))
+
+    def _dependencies(self, names: Iterable[str]) -> list[str]:
+        out = []
+        for name in names:
+            if name != PARAMETERS:
+                out.append(name)
+                continue
+            for parameter, entry in self.defaults.entries.items():
+                if parameter in self.DYNAMIC_PARAMETERS:
+                    continue
+                if isinstance(entry.value, list):
+                    out += [f"{parameter}[{i}]" for i in range(1, len(entry.value) + 1)]
+                else:
+                    out.append(parameter)
+        return out
+
     def _meta(self, name: str, unit: str | None, minimum=None, maximum=None) -> None:
         self.fmi_meta[name] = {"unit": unit, "min": minimum, "max": maximum}
 
@@ -377,7 +423,7 @@ class BundledSlave(Fmi2Slave):
             self._with_sound_compile_cache("doStep", self.advance, t, h)
             self.time = t + h
             return True
-        except StepDiscarded as err:  # pythonfmu answers False with fmi2Discard
+        except StepMayShrink as err:  # pythonfmu answers False with fmi2Discard
             self.log(f"{self.instance_name}: doStep discarded at t = {current_time!r} s, h = {step_size!r} s: "
                      f"{err}", Fmi2Status.discard, "logStatusDiscard")
             return False
@@ -480,31 +526,54 @@ class BundledSlave(Fmi2Slave):
         except Exception as err:
             return {"invalid": f"cannot read the serialized FMU state ({type(err).__name__}: {err})"}
 
-    # -- to implement ------------------------------------------------------------------------------
+    # -- the model ---------------------------------------------------------------------------------
+    def prepare(self):
+        """The model for the current parameters (built again only when they change)."""
+        return self.model_for(self._build_model)
+
+    def _build_model(self, p):
+        for name, (limit, why) in self.LIMITS.items():
+            if p[name] > limit:
+                raise SlaveError(f"parameter '{name}' must be <= {limit} in this FMU (got {p[name]}): {why}")
+        module, _, cls = self.MODEL.partition(":")
+        model = getattr(self.bundle.import_module(module), cls).from_parameters(p, self)
+        self.info(f"{type(self).__name__}: model built from bundle {self.bundle.id} at {self.bundle.root}")
+        return model
+
+    def _publish(self, outputs: dict) -> None:
+        table = self.real_values
+        for name, vr in self._scalar_outputs:
+            table[vr] = outputs[name]
+        for name, first in self._vector_outputs:
+            values = outputs[name]
+            table[first:first + len(values)] = values
+        for name in self.discrete_values:
+            self.discrete_values[name] = int(outputs[name])
+
     def initial_outputs(self) -> None:
-        raise NotImplementedError
+        model = self.prepare()
+        self._publish(model.outputs(model.initial_state(self.values, self.start_time)))
 
     def start(self) -> None:
-        raise NotImplementedError
+        model = self.prepare()
+        self.state = model.initial_state(self.values, self.start_time)
+        self._publish(model.outputs(self.state))
+        self.info(f"initial state: {model.describe(self.state)}")
 
     def advance(self, t: float, h: float) -> None:
-        raise NotImplementedError
+        self.state = self.model.step(self.state, self.values, t, h)
+        self._publish(self.model.outputs(self.state))
 
     def capture(self):
-        """The model's whole internal state (after initialization) beyond the Real inputs and outputs
-        (``real_values``, saved by the base): plain values, numpy arrays, and lists, dicts or
-        dataclasses of them. Taken at every step of an iterating master, so it should be
-        references to values that a later step replaces but never writes into; what a step
-        could write into must be copied."""
-        raise NotImplementedError
+        # A model's state is a value (a step makes a new one and never writes into the old one),
+        # so the saved state is the live one: no copies on a master's get/set in every iteration.
+        return self.state
 
     def restore(self, state) -> None:
         """Continue from ``state``, what :meth:`capture` returned (None: a state taken before
-        initialization ended), which stays valid for further restores (do not write into it).
-        After a serialization round trip (``state_from_bytes``) its dataclasses are dicts of
-        their fields and its tuples lists.
-
-        ``self.values`` (parameters, inputs) and ``real_values`` are already restored: build
-        the model for them if needed.
-        """
-        raise NotImplementedError
+        initialization ended), or its deserialised fields."""
+        if state is None:
+            self.state = None
+            return
+        model = self.prepare()
+        self.state = model.state_from_fields(state) if isinstance(state, dict) else state

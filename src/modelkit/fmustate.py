@@ -83,7 +83,7 @@ class SavedState:
 
     A master iterating at frozen time takes one at every communication step, so it holds
     references, not copies, wherever the slave never writes into an object (the shared
-    parameter copy, the model's state values, see ``BundledSlave.capture``); only the
+    parameter copy, the model's state values, see ``ModelSlave.capture``); only the
     table of Real inputs and outputs is copied (one list slice).
     """
     __slots__ = ("model", "bundle", "phase", "time", "start_time", "parameters", "table", "dirty",

@@ -122,6 +122,14 @@ def bundled_source(text: str, rel: Path, packages: tuple[str, ...]) -> str:
 # its bundle. It runs again at every instantiation (pythonfmu's native side re-executes the script).
 LOADER_MARK = "# (pantocat.fmubuild writes the bundle loader here: _slave_support())"
 BUNDLE_LOADER = '''
+if locals() is not globals():
+    # pythonfmu's findClass (<= 0.7.0) executes this file again at every instantiation, with this
+    # module's namespace as globals, and then releases a reference to that namespace it does not
+    # own: give it the one it takes, or the namespace is freed after a few instantiations.
+    import ctypes
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))
+
+
 def _slave_support():
     """``modelkit.fmislave`` of this FMU's bundle, on the pythonfmu the FMU runs on (imported once).
 
