@@ -21,7 +21,7 @@ True
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from modelkit.errors import ModelError
 from modelkit.integrators import GeneralizedAlpha
@@ -35,9 +35,9 @@ from .initial import StaticContactSolver
 STEPPERS_KEPT = 4  # time steppers (one per communication step size) kept factorised
 
 
-@dataclass(frozen=True)
-class CatenaryState:
-    """The catenary's motion and what its last step (or the static contact) gave at the contact point."""
+class CatenaryState(NamedTuple):
+    """The catenary's motion and what its last step (or the static contact) gave at the contact point.
+    A named tuple: a value, and quick to make at every step."""
     motion: State
     contact_force_N: float
     wire_height_m: float
@@ -129,7 +129,8 @@ class CatenaryModel:
         return (f"static shape{contact} at x = {state.motion.contact_position:g} m, contact force "
                 f"{state.contact_force_N:.3f} N")
 
-    def state_from_fields(self, fields: dict) -> CatenaryState:
+    def state_from_fields(self, fields: list) -> CatenaryState:
         """The state back from its serialised fields (``modelkit.fmustate.state_from_bytes``)."""
-        return CatenaryState(State(**fields["motion"]), **{k: v for k, v in fields.items() if k != "motion"})
+        motion, *contact = fields
+        return CatenaryState(State(**motion), *contact)
 

@@ -40,7 +40,7 @@ from typing import Any, Callable, Iterable
 
 from .bundle import Bundle, forget_resources_path
 from .errors import ModelError
-from .fmustate import SavedState, state_from_bytes, state_to_bytes
+from .fmustate import SavedState, SerializedFields, state_from_bytes, state_to_bytes
 from .model import StepMayShrink
 from .units import strip_unit, unit_of
 
@@ -576,4 +576,4 @@ class ModelSlave(Fmi2Slave):
             self.state = None
             return
         model = self.prepare()
-        self.state = model.state_from_fields(state) if isinstance(state, dict) else state
+        self.state = model.state_from_fields(state.fields) if isinstance(state, SerializedFields) else state

@@ -98,4 +98,17 @@ class SavedState:
 
     @classmethod
     def from_dict(cls, values: dict) -> "SavedState":
-        return cls(**{name: values[name] for name in cls.__slots__})
+        """The state :meth:`as_dict` gave, back from ``state_from_bytes``: the model's state as its fields."""
+        state = cls(**{name: values[name] for name in cls.__slots__})
+        if state.model_state is not None:
+            state.model_state = SerializedFields(state.model_state)
+        return state
+
+
+class SerializedFields:
+    """A model's state read back from bytes: its fields, for the model's ``state_from_fields``
+    (dataclasses come back as dicts of their fields, tuples as lists)."""
+    __slots__ = ("fields",)
+
+    def __init__(self, fields):
+        self.fields = fields

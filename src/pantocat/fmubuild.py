@@ -51,12 +51,15 @@ class BuildError(RuntimeError):
 
 @dataclass(frozen=True)
 class ModelSpec:
+    """An FMU to build: a model package (the ``modelkit.model`` protocol, a parameter file) and its
+    slave script (a variable table on ``modelkit.fmislave.ModelSlave``)."""
     name: str                      # model identifier = slave class name = FMU file name
-    slave: str                     # slave script, relative to src/
-    packages: tuple[str, ...]      # bundled packages (top-level names under src/)
+    slave: str                     # slave script, relative to root
+    packages: tuple[str, ...]      # bundled packages (top-level names under root, or under src/: modelkit)
     requires: tuple[str, ...]      # third-party modules imported before the bundle (checked on load)
     requirements: tuple[str, ...]  # their distributions, for resources/requirements.txt
-    readme: str                    # FMU documentation, relative to src/
+    readme: str                    # FMU documentation, relative to root
+    root: Path = SRC               # where the model package, slave script and readme are
 
 
 MODELS = {
@@ -83,8 +86,7 @@ def pantocat_version() -> str:
 
 
 # -- staging ----------------------------------------------------------------------------------------
-def _bundled_files(package: str) -> list[Path]:
-    root = SRC / package
+def _bundled_files(root: Path) -> list[Path]:
     files = []
     for path in sorted(root.rglob("*")):
         rel = path.relative_to(root)
@@ -158,8 +160,9 @@ def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
     bundle = workdir / BUNDLE_DIR
     manifest = {}
     for package in spec.packages:
-        for path in _bundled_files(package):
-            rel = path.relative_to(SRC).as_posix()
+        base = spec.root if (spec.root / package).is_dir() else SRC
+        for path in _bundled_files(base / package):
+            rel = path.relative_to(base).as_posix()
             target = bundle / rel
             target.parent.mkdir(parents=True, exist_ok=True)
             if path.suffix == ".py":
@@ -168,7 +171,7 @@ def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
             else:
                 shutil.copy2(path, target)
             manifest[rel] = hashlib.sha256(target.read_bytes()).hexdigest()
-    template = (SRC / spec.slave).read_text(encoding="utf-8")
+    template = (spec.root / spec.slave).read_text(encoding="utf-8")
     version = pantocat_version()
     identity = json.dumps({"model": spec.name, "manifest": manifest, "version": version,
                            "slave": hashlib.sha256((template + BUNDLE_LOADER).encode()).hexdigest(),
@@ -300,7 +303,7 @@ def variable_table(xml: bytes) -> str:
 
 
 def documentation(spec: ModelSpec, xml: bytes, info: dict) -> dict[str, str]:
-    text = (SRC / spec.readme).read_text(encoding="utf-8").rstrip()
+    text = (spec.root / spec.readme).read_text(encoding="utf-8").rstrip()
     text += (f"\n\n## Variables of this build\n\nBundle `{info['id']}`, pantocat {info['version']}, "
              f"pythonfmu {info['pythonfmu']}. Generated from `modelDescription.xml`.\n\n{variable_table(xml)}\n")
     page = (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{spec.name} FMU</title></head>\n"

@@ -17,7 +17,7 @@ Pantograph FMU's slave only maps FMI variables onto this class.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,9 +32,9 @@ STEPPERS_KEPT = 4
 EXTERNAL_INPUTS = ("head_force_N", "frame_force_N", "base_height_m", "base_velocity_m_per_s")
 
 
-@dataclass(frozen=True)
-class RunningPantograph:
-    """The pantograph's motion at a time, and the time its run started (the position follows from both)."""
+class RunningPantograph(NamedTuple):
+    """The pantograph's motion at a time, and the time its run started (the position follows from both).
+    A named tuple: a value, and quick to make at every step."""
     motion: PantographState
     time_s: float
     start_time_s: float
@@ -102,9 +102,9 @@ class PantographModel:
         return (f"at rest under a contact force of {state.motion.contact_force:.3f} N, head at "
                 f"{state.motion.position[0]:.6f} m")
 
-    def state_from_fields(self, fields: dict) -> RunningPantograph:
+    def state_from_fields(self, fields: list) -> RunningPantograph:
         """The state back from its serialised fields (``packed`` is dropped: the arrays are no views of one)."""
-        m = fields["motion"]
+        m, time_s, start_time_s = fields
         motion = PantographState(m["position"], m["velocity"], m["acceleration"], m["contact_force"],
                                  external=m["external"])
-        return RunningPantograph(motion, fields["time_s"], fields["start_time_s"])
+        return RunningPantograph(motion, time_s, start_time_s)

@@ -1,0 +1,107 @@
+"""A new FMU is a model package, its parameter file and a variable table: the toy ``Lag`` shows it.
+
+``tests/toy_models/lag_fmu`` holds a first-order lag x' = (u - x)/tau (``model.py``, the
+``modelkit.model`` protocol in a dozen lines), its ``parameters.toml`` and its slave script
+``fmu/lag_slave.py`` (two table rows). ``pantocat.fmubuild`` builds it like the project's own
+FMUs; everything an FMU needs beyond that (parameters, errors, states, bundling) comes from
+the runtime.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi1 import FMICallException
+
+from pantocat import fmubuild
+from test_fmus import Instance
+
+TOY = Path(__file__).parent / "toy_models"
+SPEC = fmubuild.ModelSpec("Lag", "lag_fmu/fmu/lag_slave.py", ("lag_fmu", "modelkit"), (), (),
+                          "lag_fmu/fmu/README.md", root=TOY)
+
+
+@pytest.fixture(scope="module")
+def lag(tmp_path_factory):
+    return fmubuild.build(SPEC, tmp_path_factory.mktemp("toy"))
+
+
+def test_the_toy_builds_validates_and_declares_its_table(lag):
+    assert fmubuild.validate(lag) == []
+    md = read_model_description(str(lag))
+    variables = {v.name: v for v in md.modelVariables}
+    assert [v.name for v in md.modelVariables][:2] == ["target_m", "value_m"]
+    assert {"lag.time_constant_s", "initial.value_m"} <= set(variables)
+    assert variables["lag.time_constant_s"].unit == "s" and variables["value_m"].unit == "m"
+    assert md.coSimulation.canGetAndSetFMUstate
+
+
+def test_the_toy_runs_its_analytic_solution(lag):
+    result = simulate_fmu(str(lag), stop_time=1.0, step_size=0.1, output_interval=0.1,
+                          start_values={"target_m": 0.0, "lag.time_constant_s": 0.25})
+    assert np.allclose(result["value_m"], np.exp(-result["time"] / 0.25), rtol=1e-12, atol=0)
+
+
+def _instance(lag, name="lag"):
+    md = read_model_description(str(lag))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(lag)), modelIdentifier="Lag", instanceName=name)
+    fmu.instantiate()
+    refs = {v.name: v.valueReference for v in md.modelVariables}
+    return fmu, refs
+
+
+def test_the_toy_continues_identically_from_a_saved_state(lag):
+    fmu, refs = _instance(lag)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    t = 0.0
+    for target in (2.0, -1.0, 3.0):
+        fmu.setReal([refs["target_m"]], [target])
+        fmu.doStep(t, 0.1, noSetFMUStatePriorToCurrentPoint=False)
+        t += 0.1
+    saved = fmu.getFMUstate()
+    serialized = fmu.serializeFMUstate(saved)
+
+    def continuation():
+        values = []
+        for k, target in enumerate((0.5, 4.0)):
+            fmu.setReal([refs["target_m"]], [target])
+            fmu.doStep(t + 0.1 * k, 0.1, noSetFMUStatePriorToCurrentPoint=False)
+            values += fmu.getReal([refs["value_m"]])
+        return values
+
+    first = continuation()
+    fmu.setFMUstate(saved)
+    assert continuation() == first
+    fmu.setFMUstate(fmu.deSerializeFMUstate(serialized))
+    assert continuation() == first
+    fmu.freeFMUstate(saved)
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+def test_the_toy_refuses_bad_values_with_their_names(lag):
+    """The runtime checks the parameter file's bounds, and the model's own ModelError is reported by its
+    message: both reach the host's log as the reason of the failure."""
+    fmus = {"Lag": (lag, extract(str(lag)), read_model_description(str(lag)))}
+    bad = Instance(fmus, "Lag", name="bad")
+    bad.initialize({"lag.time_constant_s": -1.0})
+    with pytest.raises(FMICallException):
+        bad.fmu.exitInitializationMode()
+    assert any("parameter 'lag.time_constant_s' must be positive" in m for m in bad.errors()), bad.messages
+    bad.close()
+
+    unfinished = Instance(fmus, "Lag", name="nan")
+    unfinished.initialize({})
+    unfinished.fmu.exitInitializationMode()
+    unfinished.set({"target_m": math.nan})
+    with pytest.raises(FMICallException):
+        unfinished.step(0.1)
+    assert any(m.endswith("doStep: target_m = nan is not a finite number") for m in unfinished.errors()), \
+        unfinished.messages
+    unfinished.close()
