@@ -1,0 +1,316 @@
+"""Index-3 generalized-α time stepping of a planar multibody system, with joint dry friction.
+
+The equations of motion in absolute coordinates (constant diagonal mass matrix M),
+
+    M q̈ + Φ_qᵀ λ = f(q, q̇, u) + Wᵀ τ,      Φ(q) = 0,
+
+are discretised as Arnold & Brüls (Multibody Syst. Dyn. 18, 2007) do: with the
+algorithmic accelerations ``a``,
+
+    q₁ = q₀ + h q̇₀ + h² ((½ − β) a₀ + β a₁),   q̇₁ = q̇₀ + h ((1 − γ) a₀ + γ a₁),
+    (1 − α_m) a₁ + α_m a₀ = (1 − α_f) q̈₁ + α_f q̈₀,
+
+and the position constraints are kept exactly at the end of every step (index 3),
+so the constraint drift is the Newton tolerance and does not grow with time. The
+Newton unknowns are q₁, the scaled multipliers λ/β′ and the scaled friction
+torques τ/β′ (β′ = (1 − α_m) / ((1 − α_f) β h²)), which keeps the iteration
+matrix well conditioned for small steps (Bottasso, Bauchau & Cardona 2007).
+
+Dry friction in revolute joint k, with relative angular velocity ω_k = (W q̇)_k,
+is set-valued: |τ_k| ≤ τ_max,k, and τ_k = −τ_max,k sign ω_k when the joint slips.
+τ_max,k = τ₀,k + μ_k r_k |λ_k| (a constant torque plus Coulomb friction on the pin
+of radius r_k under the joint's reaction force λ_k). It is written as the
+projection τ_k = proj[−τ_max, τ_max](τ_k − ρ ω_k), solved by a semi-smooth Newton
+method: a sticking joint gets the equation ω_k = 0 at the end of the step, so it
+does not creep; a slipping one gets its full friction torque.
+
+The iteration matrix is built from the state at the start of every step and kept
+for the step (rebuilt only when a joint changes between sticking and slipping or
+convergence is slow), so a step is a deterministic function of (state, inputs,
+step): a state saved and restored continues bit for bit.
+
+>>> from pantograph_fmu.multibody.model import Body, RevoluteJoint, compile_system
+>>> s = compile_system([Body("rod", 1.0, 1.0 / 12, (0.5, 0.0))], [RevoluteJoint("pin", None, "rod", (0.0, 0.0))])
+>>> stepper = Stepper(s, scheme_parameters("generalized-alpha", rho_infinity=0.9))
+>>> state = stepper.initial_state(s.reference_q, np.zeros(3), np.zeros(0))
+>>> for _ in range(100):
+...     state = stepper.step(state, 1e-3, np.zeros(0))
+>>> bool(np.abs(constraint_residual(s, state.q)).max() < 1e-12), round(state.time_s, 12)
+(True, 0.1)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import scipy.linalg
+
+from pantograph_fmu.multibody.model import (
+    System, applied_force, constraint_hessian_diagonal, constraint_jacobian, constraint_residual,
+    force_tangents, joint_rate_jacobian, perpendicular, point_jacobian, point_positions)
+
+SCHEMES = ("generalized-alpha", "hht", "newmark")
+
+
+@dataclass(frozen=True)
+class SchemeParameters:
+    """α_m, α_f, β, γ of the generalized-α family (α weights the old values)."""
+
+    alpha_m: float
+    alpha_f: float
+    beta: float
+    gamma: float
+
+
+def scheme_parameters(name: str, rho_infinity: float = 0.9, hht_alpha: float = 0.05) -> SchemeParameters:
+    """Second-order members of the family.
+
+    ``generalized-alpha``: Chung & Hulbert's optimal choice for spectral radius
+    ρ∞ at infinite frequency; ``hht``: Hilber–Hughes–Taylor (α_m = 0, α_f = α);
+    ``newmark``: the trapezoidal rule (no numerical dissipation).
+
+    >>> p = scheme_parameters("generalized-alpha", rho_infinity=1.0)
+    >>> (p.alpha_m, p.alpha_f, p.beta, p.gamma)
+    (0.5, 0.5, 0.25, 0.5)
+    """
+    if name == "generalized-alpha":
+        if not 0.0 <= rho_infinity <= 1.0:
+            raise ValueError(f"rho_infinity must lie in [0, 1] (got {rho_infinity})")
+        am, af = (2 * rho_infinity - 1) / (rho_infinity + 1), rho_infinity / (rho_infinity + 1)
+    elif name == "hht":
+        if not 0.0 <= hht_alpha <= 1.0 / 3.0:
+            raise ValueError(f"hht_alpha must lie in [0, 1/3] (got {hht_alpha})")
+        am, af = 0.0, hht_alpha
+    elif name == "newmark":
+        am, af = 0.0, 0.0
+    else:
+        raise ValueError(f"unknown scheme '{name}' (choose one of {', '.join(SCHEMES)})")
+    gamma = 0.5 + af - am
+    return SchemeParameters(am, af, 0.25 * (gamma + 0.5) ** 2, gamma)
+
+
+@dataclass(frozen=True)
+class State:
+    """Everything a step needs, as plain arrays: copy it to save, hand it back to restore.
+
+    ``acceleration`` is q̈, ``algorithmic_acceleration`` the a of the scheme;
+    ``multipliers_N`` the constraint reactions λ [N, N·m]; ``friction_torque_Nm``
+    the joint friction torques τ (zeros without friction).
+    """
+
+    time_s: float
+    q: np.ndarray
+    v: np.ndarray
+    acceleration: np.ndarray
+    algorithmic_acceleration: np.ndarray
+    multipliers_N: np.ndarray
+    friction_torque_Nm: np.ndarray
+
+    def copy(self) -> "State":
+        return replace(self, **{k: getattr(self, k).copy() for k in
+                                ("q", "v", "acceleration", "algorithmic_acceleration", "multipliers_N",
+                                 "friction_torque_Nm")})
+
+
+class ConvergenceError(RuntimeError):
+    """The Newton iteration of a step or a static solve did not converge."""
+
+
+class Stepper:
+    """Steps a :class:`System` (friction on or off); holds no state between steps."""
+
+    def __init__(self, system: System, scheme: SchemeParameters, friction: bool = True,
+                 tolerance_m: float = 1e-12, max_iterations: int = 40):
+        self.system = system
+        self.scheme = scheme
+        self.friction = friction and system.friction_count > 0
+        self.tolerance_m = tolerance_m
+        self.max_iterations = max_iterations
+        self.w = joint_rate_jacobian(system)
+        self.m = system.mass_diagonal
+
+    # -- friction law -------------------------------------------------------------------------
+    def _friction_limit(self, multipliers: np.ndarray, scale: float) -> np.ndarray:
+        """τ_max of each revolute joint divided by ``scale``, from the (equally scaled) multipliers."""
+        lam = multipliers[:2 * self.system.friction_count].reshape(-1, 2)
+        return self.system.rev_friction_Nm / scale + self.system.rev_friction_m * np.hypot(lam[:, 0], lam[:, 1])
+
+    def _reaction_direction(self, multipliers: np.ndarray) -> np.ndarray:
+        """d|λ_k|/dλ_k for each joint (k, 2); zero where the reaction vanishes."""
+        lam = multipliers[:2 * self.system.friction_count].reshape(-1, 2)
+        norm = np.hypot(lam[:, 0], lam[:, 1])
+        return np.where(norm[:, None] > 0, lam / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
+
+    # -- initial state ------------------------------------------------------------------------
+    def initial_state(self, q: np.ndarray, v: np.ndarray, inputs: np.ndarray, time_s: float = 0.0) -> State:
+        """A state with consistent accelerations, reactions and friction torques at (q, v).
+
+        Joints at rest stick if the torque that holds them is within their friction
+        limit, and slip with the limit torque otherwise (an active-set iteration).
+        """
+        s, n, nc, nr = self.system, self.system.coordinate_count, self.system.constraint_count, \
+            self.system.friction_count if self.friction else 0
+        q, v = np.array(q, float), np.array(v, float)
+        jac = constraint_jacobian(s, q)
+        eps = 1e-7
+        # Φ_q q̈ = −(Φ_q q̇)_q q̇, by a central difference along q̇ (exact for q̇ = 0)
+        curvature = (constraint_jacobian(s, q + eps * v) - constraint_jacobian(s, q - eps * v)) @ v / (2 * eps)
+        f = applied_force(s, q, v, inputs)
+        omega = self.w @ v if nr else np.zeros(0)
+        sticking = np.abs(omega) < 1e-12
+        torque = np.zeros(nr)
+        lam = np.zeros(nc)
+        for _ in range(50):
+            stick_rows = self.w[:nr][sticking]
+            k = np.block([[np.diag(self.m), jac.T, -stick_rows.T],
+                          [jac, np.zeros((nc, nc + len(stick_rows)))],
+                          [stick_rows, np.zeros((len(stick_rows), nc + len(stick_rows)))]])
+            slip_torque = np.where(sticking, 0.0, torque)
+            rhs = np.concatenate([f + (self.w[:nr].T @ slip_torque if nr else 0.0), -curvature,
+                                  np.zeros(len(stick_rows))])
+            x = np.linalg.solve(k, rhs)
+            acc, lam = x[:n], x[n:n + nc]
+            if not nr:
+                break
+            limit = self._friction_limit(lam, 1.0)
+            held = np.zeros(nr)
+            held[sticking] = x[n + nc:]
+            new_torque = np.where(sticking, held, -limit * np.sign(omega))
+            breaks = sticking & (np.abs(held) > limit)
+            new_torque[breaks] = limit[breaks] * np.sign(held[breaks])
+            if np.array_equal(breaks, np.zeros(nr, bool)) and np.allclose(new_torque, torque, rtol=1e-13, atol=0):
+                torque = new_torque
+                break
+            sticking = sticking & ~breaks
+            torque = new_torque
+        return State(float(time_s), q, v, acc, acc.copy(), lam, torque)
+
+    # -- one step -----------------------------------------------------------------------------
+    def step(self, state: State, h: float, inputs: np.ndarray) -> State:
+        """The state after a step of ``h`` seconds with ``inputs`` held at their end-of-step values."""
+        s, p = self.system, self.scheme
+        n, nc = s.coordinate_count, s.constraint_count
+        nr = s.friction_count if self.friction else 0
+        beta_p = (1 - p.alpha_m) / ((1 - p.alpha_f) * p.beta * h * h)
+        gamma_p = p.gamma / (p.beta * h)
+        a0, acc0 = state.algorithmic_acceleration, state.acceleration
+        q_pred = state.q + h * state.v + (h * h * (0.5 - p.beta)) * a0
+        v_pred = state.v + (h * (1 - p.gamma)) * a0
+        acc_known = (p.alpha_m * a0 - p.alpha_f * acc0) / (1 - p.alpha_f)
+        w = self.w[:nr]
+
+        def kinematics(q1):
+            a1 = (q1 - q_pred) / (p.beta * h * h)
+            return v_pred + (p.gamma * h) * a1, (1 - p.alpha_m) / (1 - p.alpha_f) * a1 + acc_known
+
+        def residual(q1, lam, tau):
+            v1, acc1 = kinematics(q1)
+            jac = constraint_jacobian(s, q1)
+            r_dyn = self.m * acc1 / beta_p + jac.T @ lam - applied_force(s, q1, v1, inputs) / beta_p
+            r_fric = np.zeros(0)
+            sticking = np.zeros(0, bool)
+            if nr:
+                r_dyn -= w.T @ tau
+                limit = self._friction_limit(lam, beta_p)
+                trial = tau - (w @ v1) / gamma_p
+                sticking = np.abs(trial) <= limit
+                r_fric = tau - np.clip(trial, -limit, limit)
+            return np.concatenate([r_dyn, constraint_residual(s, q1), r_fric]), jac, sticking, v1
+
+        def iteration_matrix(q1, v1, lam, tau, jac, sticking):
+            k_t, c_t = force_tangents(s, q1, v1, inputs)
+            top = np.diag(self.m) + (k_t + gamma_p * c_t) / beta_p
+            top[np.diag_indices(n)] += constraint_hessian_diagonal(s, q1, lam)
+            blocks = [[top, jac.T], [jac, np.zeros((nc, nc))]]
+            if not nr:
+                return np.block(blocks)
+            fric_lam = np.zeros((nr, nc))
+            trial = tau - (w @ v1) / gamma_p
+            slope = s.rev_friction_m[:, None] * self._reaction_direction(lam) * np.sign(trial)[:, None]
+            k = np.arange(nr)
+            fric_lam[k, 2 * k] = np.where(sticking, 0.0, -slope[:, 0])
+            fric_lam[k, 2 * k + 1] = np.where(sticking, 0.0, -slope[:, 1])
+            return np.block([[top, jac.T, -w.T],
+                             [jac, np.zeros((nc, nc + nr))],
+                             [w * sticking[:, None], fric_lam, np.diag((~sticking).astype(float))]])
+
+        q1 = state.q + h * state.v + (0.5 * h * h) * a0
+        lam = state.multipliers_N / beta_p
+        tau = state.friction_torque_Nm[:nr] / beta_p
+        r, jac, sticking, v1 = residual(q1, lam, tau)
+        factor, factored_set = None, None
+        previous = np.inf
+        for iteration in range(self.max_iterations):
+            if factor is None or not np.array_equal(sticking, factored_set):
+                factor = scipy.linalg.lu_factor(iteration_matrix(q1, v1, lam, tau, jac, sticking),
+                                                check_finite=False)
+                factored_set = sticking
+            dx = scipy.linalg.lu_solve(factor, r, check_finite=False)
+            q1 = q1 - dx[:n]
+            lam = lam - dx[n:n + nc]
+            tau = tau - dx[n + nc:]
+            r, jac, sticking, v1 = residual(q1, lam, tau)
+            change = np.abs(dx[:n]).max()
+            if change <= self.tolerance_m and np.array_equal(sticking, factored_set):
+                break
+            if change > 0.25 * previous:            # slow: rebuild the matrix at this iterate
+                factor = None
+            previous = change
+        else:
+            raise ConvergenceError(f"step at t = {state.time_s:.6f} s did not converge "
+                                   f"in {self.max_iterations} iterations (last change {change:.3e} m)")
+        v1, acc1 = kinematics(q1)
+        a1 = (q1 - q_pred) / (p.beta * h * h)
+        torque = np.zeros(s.friction_count)
+        torque[:nr] = tau * beta_p
+        return State(state.time_s + h, q1, v1, acc1, a1, lam * beta_p, torque)
+
+
+@dataclass(frozen=True)
+class PointDriver:
+    """A static condition: the coordinate along ``direction`` of a body point equals ``target_m``."""
+
+    body: int
+    offset_m: tuple[float, float]
+    direction: tuple[float, float]
+    target_m: float
+
+
+def static_equilibrium(system: System, q_guess: np.ndarray, inputs: np.ndarray, drivers=(),
+                       tolerance_m: float = 1e-12, max_iterations: int = 100):
+    """Frictionless static equilibrium, optionally with points held by drivers.
+
+    Solves f(q, 0, u) = Φ_qᵀ λ + Dᵀ μ, Φ(q) = 0, D(q) = target. Returns
+    (q, λ, μ): μ_k is the force with which driver k pushes its point against its
+    direction (for a driver along +z at the head: the contact force).
+    """
+    s, n, nc, nd = system, system.coordinate_count, system.constraint_count, len(drivers)
+    bodies = np.array([d.body for d in drivers], dtype=int)
+    offsets = np.array([d.offset_m for d in drivers], dtype=float).reshape(-1, 2)
+    directions = np.array([d.direction for d in drivers], dtype=float).reshape(-1, 2)
+    targets = np.array([d.target_m for d in drivers], dtype=float)
+    q = np.array(q_guess, float)
+    lam, mu = np.zeros(nc), np.zeros(nd)
+    zero_v = np.zeros(n)
+    for _ in range(max_iterations):
+        jac = constraint_jacobian(s, q)
+        points, arms = point_positions(s, q, bodies, offsets)
+        d_jac = point_jacobian(s, bodies, arms, directions)
+        r = np.concatenate([jac.T @ lam + d_jac.T @ mu - applied_force(s, q, zero_v, inputs),
+                            constraint_residual(s, q), np.einsum("ij,ij->i", points, directions) - targets])
+        k_t, _ = force_tangents(s, q, zero_v, inputs)
+        top = k_t + np.diag(constraint_hessian_diagonal(s, q, lam))
+        driver_curvature = np.zeros(n + 3)
+        np.add.at(driver_curvature, 3 * bodies + 2, -mu * np.einsum("ij,ij->i", directions, arms))
+        top[np.diag_indices(n)] += driver_curvature[:n]
+        k = np.block([[top, jac.T, d_jac.T], [jac, np.zeros((nc, nc + nd))], [d_jac, np.zeros((nd, nc + nd))]])
+        dx = np.linalg.solve(k, r)
+        step = np.abs(dx[:n]).max()
+        scale = min(1.0, 0.2 / step) if step > 0 else 1.0      # limit the first, far-off updates
+        q -= scale * dx[:n]
+        lam -= scale * dx[n:n + nc]
+        mu -= scale * dx[n + nc:]
+        if step <= tolerance_m:
+            return q, lam, mu
+    raise ConvergenceError(f"static equilibrium did not converge in {max_iterations} iterations "
+                           f"(last change {step:.3e})")

@@ -1,0 +1,452 @@
+"""Planar multibody systems as data: bodies, joints, force elements and inputs.
+
+Absolute coordinates: body ``b`` has ``q[3b:3b+3] = (x_m, z_m, theta_rad)``, the
+position of its centre of mass (x longitudinal, z upwards) and its angle. A point
+with body-fixed offset ``s`` from the centre of mass is at ``r + A(theta) s``. The
+ground is an extra body after the last one, fixed at (0, 0, 0); its points are
+given in global coordinates.
+
+Everything is described in one reference configuration: a body by its centre of
+mass and angle there, a joint or a force element by the global position of its
+point(s) there. :func:`compile_system` turns that description into the arrays the
+integrator works on (:class:`System`).
+
+>>> pendulum = compile_system(
+...     [Body("rod", mass_kg=2.0, inertia_kgm2=2.0 / 12, centre_m=(0.5, 0.0))],
+...     [RevoluteJoint("pivot", None, "rod", point_m=(0.0, 0.0))])
+>>> pendulum.coordinate_count, pendulum.constraint_count
+(3, 2)
+>>> bool(abs(constraint_residual(pendulum, pendulum.reference_q)).max() < 1e-15)
+True
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+GRAVITY_M_PER_S2 = 9.80665
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body: mass, inertia about its centre of mass, pose in the reference configuration."""
+
+    name: str
+    mass_kg: float
+    inertia_kgm2: float
+    centre_m: tuple[float, float]
+    angle_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class RevoluteJoint:
+    """A pin between ``body_a`` and ``body_b`` (None: the ground) at ``point_m`` (reference configuration).
+
+    Dry friction: a torque of at most ``friction_torque_Nm`` plus
+    ``friction_coefficient * pin_radius_m`` times the magnitude of the joint's reaction force.
+    """
+
+    name: str
+    body_a: str | None
+    body_b: str
+    point_m: tuple[float, float]
+    friction_torque_Nm: float = 0.0
+    friction_coefficient: float = 0.0
+    pin_radius_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class PrismaticJoint:
+    """``body_b`` slides on ``body_a`` along ``axis`` (global, reference configuration) through ``point_m``.
+
+    No relative rotation; the point of ``body_b`` at ``point_m`` stays on the line
+    through the point of ``body_a`` at ``point_m`` along ``axis``.
+    """
+
+    name: str
+    body_a: str | None
+    body_b: str
+    point_m: tuple[float, float]
+    axis: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class SpringDamper:
+    """A linear spring and damper between a point of ``body_a`` and a point of ``body_b``.
+
+    Force along the line of the points, tension positive:
+    ``stiffness * (length - free_length) + damping * d(length)/dt``. The free length
+    defaults to the distance in the reference configuration.
+    """
+
+    name: str
+    body_a: str | None
+    point_a_m: tuple[float, float]
+    body_b: str | None
+    point_b_m: tuple[float, float]
+    stiffness_N_per_m: float
+    damping_Ns_per_m: float = 0.0
+    free_length_m: float | None = None
+
+
+@dataclass(frozen=True)
+class PointForce:
+    """An input: a force of the given value along the global ``direction`` at a point of ``body``."""
+
+    name: str
+    body: str
+    point_m: tuple[float, float]
+    direction: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Torque:
+    """An input: a torque of the given value on ``body_b`` and its reaction on ``body_a`` (None: ground)."""
+
+    name: str
+    body_a: str | None
+    body_b: str
+
+
+@dataclass(frozen=True)
+class System:
+    """The arrays of a compiled planar multibody system (see :func:`compile_system`)."""
+
+    body_names: tuple[str, ...]
+    mass_diagonal: np.ndarray            # (3 nb,): m, m, J per body
+    gravity_force: np.ndarray            # (3 nb,) generalized gravity force
+    reference_q: np.ndarray              # (3 nb,)
+    # revolute joints: body indices (nb = ground) and body-fixed offsets
+    rev_names: tuple[str, ...]
+    rev_a: np.ndarray
+    rev_b: np.ndarray
+    rev_sa: np.ndarray                   # (nr, 2)
+    rev_sb: np.ndarray
+    rev_friction_Nm: np.ndarray          # (nr,) reaction-independent friction torque
+    rev_friction_m: np.ndarray           # (nr,) coefficient times pin radius
+    # prismatic joints
+    pri_names: tuple[str, ...]
+    pri_a: np.ndarray
+    pri_b: np.ndarray
+    pri_sa: np.ndarray
+    pri_sb: np.ndarray
+    pri_normal: np.ndarray               # (np, 2) normal to the axis, fixed in body a
+    pri_angle_rad: np.ndarray            # (np,) reference relative angle theta_b - theta_a
+    # spring-dampers
+    spring_names: tuple[str, ...]
+    spring_a: np.ndarray
+    spring_b: np.ndarray
+    spring_sa: np.ndarray
+    spring_sb: np.ndarray
+    spring_k: np.ndarray
+    spring_c: np.ndarray
+    spring_free_m: np.ndarray
+    # inputs: point forces then torques, in the order given
+    input_names: tuple[str, ...]
+    force_body: np.ndarray
+    force_s: np.ndarray
+    force_dir: np.ndarray
+    torque_a: np.ndarray
+    torque_b: np.ndarray
+    ground_q: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def body_count(self) -> int:
+        return len(self.body_names)
+
+    @property
+    def coordinate_count(self) -> int:
+        return 3 * self.body_count
+
+    @property
+    def constraint_count(self) -> int:
+        return 2 * len(self.rev_names) + 2 * len(self.pri_names)
+
+    @property
+    def friction_count(self) -> int:
+        return len(self.rev_names)
+
+    def body(self, name: str) -> int:
+        """Index of the body called ``name``."""
+        try:
+            return self.body_names.index(name)
+        except ValueError:
+            raise KeyError(f"no body named '{name}' (bodies: {', '.join(self.body_names)})") from None
+
+    def input_index(self, name: str) -> int:
+        try:
+            return self.input_names.index(name)
+        except ValueError:
+            raise KeyError(f"no input named '{name}' (inputs: {', '.join(self.input_names)})") from None
+
+
+def rotate(angle_rad: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``A(angle) s`` row by row: (k,) angles, (k, 2) vectors.
+
+    >>> rotate(np.array([np.pi / 2]), np.array([[1.0, 0.0]])).round(12).tolist()
+    [[0.0, 1.0]]
+    """
+    c, s_ = np.cos(angle_rad), np.sin(angle_rad)
+    return np.stack([c * s[:, 0] - s_ * s[:, 1], s_ * s[:, 0] + c * s[:, 1]], axis=1)
+
+
+def perpendicular(g: np.ndarray) -> np.ndarray:
+    """The rotation by +90° of each row: d(A s)/d(theta) = perpendicular(A s)."""
+    return np.stack([-g[:, 1], g[:, 0]], axis=1)
+
+
+def _check_positive(owner: str, name: str, value: float) -> None:
+    if not np.isfinite(value) or value <= 0:
+        raise ValueError(f"{owner}: {name} must be positive (got {value})")
+
+
+def _check_non_negative(owner: str, name: str, value: float) -> None:
+    if not np.isfinite(value) or value < 0:
+        raise ValueError(f"{owner}: {name} must not be negative (got {value})")
+
+
+def compile_system(bodies, joints, springs=(), inputs=()) -> System:
+    """Check a description and turn it into a :class:`System`.
+
+    ``joints`` holds :class:`RevoluteJoint` and :class:`PrismaticJoint`; ``inputs``
+    holds :class:`PointForce` and :class:`Torque` (their values are given per step).
+    """
+    names = tuple(b.name for b in bodies)
+    if len(set(names)) != len(names):
+        raise ValueError(f"body names must be unique (got {', '.join(names)})")
+    for b in bodies:
+        _check_positive(f"body '{b.name}'", "mass_kg", b.mass_kg)
+        _check_positive(f"body '{b.name}'", "inertia_kgm2", b.inertia_kgm2)
+    nb = len(bodies)
+    ref_q = np.array([[*b.centre_m, b.angle_rad] for b in bodies], dtype=float).reshape(-1)
+    ref_all = np.concatenate([ref_q, np.zeros(3)])
+
+    def index(owner: str, name: str | None) -> int:
+        if name is None:
+            return nb
+        if name not in names:
+            raise ValueError(f"{owner}: unknown body '{name}' (bodies: {', '.join(names)})")
+        return names.index(name)
+
+    def offset(i: int, point) -> np.ndarray:
+        """Body-fixed offset of the global reference point ``point`` on body ``i``."""
+        r, th = ref_all[3 * i:3 * i + 2], ref_all[3 * i + 2]
+        return rotate(np.array([-th]), (np.asarray(point, float) - r)[None, :])[0]
+
+    revs = [j for j in joints if isinstance(j, RevoluteJoint)]
+    pris = [j for j in joints if isinstance(j, PrismaticJoint)]
+    for j in revs:
+        for attr in ("friction_torque_Nm", "friction_coefficient", "pin_radius_m"):
+            _check_non_negative(f"joint '{j.name}'", attr, getattr(j, attr))
+    ra = np.array([index(f"joint '{j.name}'", j.body_a) for j in revs], dtype=int)
+    rb = np.array([index(f"joint '{j.name}'", j.body_b) for j in revs], dtype=int)
+    pa = np.array([index(f"joint '{j.name}'", j.body_a) for j in pris], dtype=int)
+    pb = np.array([index(f"joint '{j.name}'", j.body_b) for j in pris], dtype=int)
+    normals = []
+    for j, i in zip(pris, pa):
+        axis = np.asarray(j.axis, float)
+        if not np.linalg.norm(axis) > 0:
+            raise ValueError(f"joint '{j.name}': axis must not be zero")
+        normals.append(offset(i, ref_all[3 * i:3 * i + 2] + perpendicular(axis[None, :] / np.linalg.norm(axis))[0]))
+    sa = np.array([index(f"spring '{s.name}'", s.body_a) for s in springs], dtype=int)
+    sb = np.array([index(f"spring '{s.name}'", s.body_b) for s in springs], dtype=int)
+    free = []
+    for s in springs:
+        _check_non_negative(f"spring '{s.name}'", "stiffness_N_per_m", s.stiffness_N_per_m)
+        _check_non_negative(f"spring '{s.name}'", "damping_Ns_per_m", s.damping_Ns_per_m)
+        length = float(np.linalg.norm(np.subtract(s.point_b_m, s.point_a_m)))
+        free.append(length if s.free_length_m is None else s.free_length_m)
+        if length == 0.0:
+            raise ValueError(f"spring '{s.name}': its two points coincide (the line of action is undefined)")
+    forces = [u for u in inputs if isinstance(u, PointForce)]
+    torques = [u for u in inputs if isinstance(u, Torque)]
+    fb = np.array([index(f"input '{u.name}'", u.body) for u in forces], dtype=int)
+    ta = np.array([index(f"input '{u.name}'", u.body_a) for u in torques], dtype=int)
+    tb = np.array([index(f"input '{u.name}'", u.body_b) for u in torques], dtype=int)
+    mass = np.array([[b.mass_kg, b.mass_kg, b.inertia_kgm2] for b in bodies], dtype=float).reshape(-1)
+    gravity = np.zeros(3 * nb)
+    gravity[1::3] = -GRAVITY_M_PER_S2 * mass[0::3]
+
+    def pairs(items, a, b, attr_a, attr_b):
+        return (np.array([offset(i, getattr(x, attr_a)) for x, i in zip(items, a)]).reshape(-1, 2),
+                np.array([offset(i, getattr(x, attr_b)) for x, i in zip(items, b)]).reshape(-1, 2))
+
+    rsa, rsb = pairs(revs, ra, rb, "point_m", "point_m")
+    psa, psb = pairs(pris, pa, pb, "point_m", "point_m")
+    ssa, ssb = pairs(springs, sa, sb, "point_a_m", "point_b_m")
+    return System(
+        body_names=names, mass_diagonal=mass, gravity_force=gravity, reference_q=ref_q,
+        rev_names=tuple(j.name for j in revs), rev_a=ra, rev_b=rb, rev_sa=rsa, rev_sb=rsb,
+        rev_friction_Nm=np.array([j.friction_torque_Nm for j in revs], dtype=float),
+        rev_friction_m=np.array([j.friction_coefficient * j.pin_radius_m for j in revs], dtype=float),
+        pri_names=tuple(j.name for j in pris), pri_a=pa, pri_b=pb, pri_sa=psa, pri_sb=psb,
+        pri_normal=np.array(normals, dtype=float).reshape(-1, 2),
+        pri_angle_rad=np.array([ref_all[3 * b + 2] - ref_all[3 * a + 2] for a, b in zip(pa, pb)], dtype=float),
+        spring_names=tuple(s.name for s in springs), spring_a=sa, spring_b=sb, spring_sa=ssa, spring_sb=ssb,
+        spring_k=np.array([s.stiffness_N_per_m for s in springs], dtype=float),
+        spring_c=np.array([s.damping_Ns_per_m for s in springs], dtype=float),
+        spring_free_m=np.array(free, dtype=float),
+        input_names=tuple(u.name for u in forces) + tuple(u.name for u in torques),
+        force_body=fb, force_s=np.array([offset(i, u.point_m) for u, i in zip(forces, fb)]).reshape(-1, 2),
+        force_dir=np.array([np.asarray(u.direction, float) / np.linalg.norm(u.direction) for u in forces]
+                           ).reshape(-1, 2),
+        torque_a=ta, torque_b=tb)
+
+
+def extended(system: System, q: np.ndarray) -> np.ndarray:
+    """The coordinates with the ground's appended, as a (nb + 1, 3) array."""
+    return np.concatenate([q, system.ground_q]).reshape(-1, 3)
+
+
+def point_positions(system: System, q: np.ndarray, bodies: np.ndarray, offsets: np.ndarray):
+    """Global positions (k, 2) of body-fixed points and their arms ``A s`` (k, 2)."""
+    qe = extended(system, q)
+    arms = rotate(qe[bodies, 2], offsets)
+    return qe[bodies, :2] + arms, arms
+
+
+def point_velocities(system: System, v: np.ndarray, bodies: np.ndarray, arms: np.ndarray) -> np.ndarray:
+    ve = np.concatenate([v, np.zeros(3)]).reshape(-1, 3)
+    return ve[bodies, :2] + ve[bodies, 2:3] * perpendicular(arms)
+
+
+def point_jacobian(system: System, bodies: np.ndarray, arms: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Rows d(direction_k . r_k)/dq (k, 3 nb): how each point moves along its direction."""
+    n = system.coordinate_count
+    rows = np.zeros((len(bodies), n + 3))
+    k = np.arange(len(bodies))
+    rows[k, 3 * bodies] = directions[:, 0]
+    rows[k, 3 * bodies + 1] = directions[:, 1]
+    rows[k, 3 * bodies + 2] = np.einsum("ij,ij->i", directions, perpendicular(arms))
+    return rows[:, :n]
+
+
+def constraint_residual(system: System, q: np.ndarray) -> np.ndarray:
+    """Φ(q): two rows per revolute joint, then two per prismatic joint [m, m, rad, m]."""
+    ra, _ = point_positions(system, q, system.rev_a, system.rev_sa)
+    rb, _ = point_positions(system, q, system.rev_b, system.rev_sb)
+    qe = extended(system, q)
+    pa, _ = point_positions(system, q, system.pri_a, system.pri_sa)
+    pb, _ = point_positions(system, q, system.pri_b, system.pri_sb)
+    normal = rotate(qe[system.pri_a, 2], system.pri_normal)
+    slide = np.einsum("ij,ij->i", normal, pb - pa)
+    turn = qe[system.pri_b, 2] - qe[system.pri_a, 2] - system.pri_angle_rad
+    return np.concatenate([(ra - rb).reshape(-1), np.stack([turn, slide], axis=1).reshape(-1)])
+
+
+def constraint_jacobian(system: System, q: np.ndarray) -> np.ndarray:
+    """Φ_q(q), (constraint_count, coordinate_count)."""
+    nr, n = len(system.rev_names), system.coordinate_count
+    ex, ez = np.tile([1.0, 0.0], (nr, 1)), np.tile([0.0, 1.0], (nr, 1))
+    _, arm_a = point_positions(system, q, system.rev_a, system.rev_sa)
+    _, arm_b = point_positions(system, q, system.rev_b, system.rev_sb)
+    rev = np.empty((2 * nr, n))
+    rev[0::2] = point_jacobian(system, system.rev_a, arm_a, ex) - point_jacobian(system, system.rev_b, arm_b, ex)
+    rev[1::2] = point_jacobian(system, system.rev_a, arm_a, ez) - point_jacobian(system, system.rev_b, arm_b, ez)
+    npri = len(system.pri_names)
+    pri = np.zeros((2 * npri, n + 3))
+    if npri:
+        qe = extended(system, q)
+        pa, arm_pa = point_positions(system, q, system.pri_a, system.pri_sa)
+        pb, arm_pb = point_positions(system, q, system.pri_b, system.pri_sb)
+        normal = rotate(qe[system.pri_a, 2], system.pri_normal)
+        k = np.arange(npri)
+        pri[2 * k, 3 * system.pri_b + 2] += 1.0
+        pri[2 * k, 3 * system.pri_a + 2] -= 1.0
+        pri[2 * k + 1, :n] = (point_jacobian(system, system.pri_b, arm_pb, normal)
+                              - point_jacobian(system, system.pri_a, arm_pa, normal))
+        # the normal turns with body a
+        pri[2 * k + 1, 3 * system.pri_a + 2] += np.einsum("ij,ij->i", perpendicular(normal), pb - pa)
+    return np.concatenate([rev, pri[:, :n]])
+
+
+def constraint_hessian_diagonal(system: System, q: np.ndarray, multipliers: np.ndarray) -> np.ndarray:
+    """The angle–angle terms of d(Φ_qᵀ λ)/dq of the revolute joints (a diagonal, (3 nb,)).
+
+    The prismatic joints' second derivatives are left out: the Newton iteration
+    converges to the same solution without them (they only change its rate).
+    """
+    n = system.coordinate_count
+    lam = multipliers[:2 * len(system.rev_names)].reshape(-1, 2)
+    _, arm_a = point_positions(system, q, system.rev_a, system.rev_sa)
+    _, arm_b = point_positions(system, q, system.rev_b, system.rev_sb)
+    out = np.zeros(n + 3)
+    np.add.at(out, 3 * system.rev_a + 2, -np.einsum("ij,ij->i", lam, arm_a))
+    np.add.at(out, 3 * system.rev_b + 2, np.einsum("ij,ij->i", lam, arm_b))
+    return out[:n]
+
+
+def joint_rate_jacobian(system: System) -> np.ndarray:
+    """W with (relative angular velocities of the revolute joints) = W v; constant in absolute coordinates."""
+    nr, n = len(system.rev_names), system.coordinate_count
+    w = np.zeros((nr, n + 3))
+    k = np.arange(nr)
+    w[k, 3 * system.rev_b + 2] += 1.0
+    w[k, 3 * system.rev_a + 2] -= 1.0
+    return w[:, :n]
+
+
+def spring_state(system: System, q: np.ndarray, v: np.ndarray):
+    """Per spring: unit vector a→b (k, 2), length [m], rate of length [m/s], arms at a and b."""
+    pa, arm_a = point_positions(system, q, system.spring_a, system.spring_sa)
+    pb, arm_b = point_positions(system, q, system.spring_b, system.spring_sb)
+    d = pb - pa
+    length = np.sqrt(np.einsum("ij,ij->i", d, d))
+    e = d / length[:, None]
+    rate = np.einsum("ij,ij->i", e, point_velocities(system, v, system.spring_b, arm_b)
+                     - point_velocities(system, v, system.spring_a, arm_a))
+    return e, length, rate, arm_a, arm_b
+
+
+def spring_tension_N(system: System, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Tension of each spring-damper [N]."""
+    _, length, rate, _, _ = spring_state(system, q, v)
+    return system.spring_k * (length - system.spring_free_m) + system.spring_c * rate
+
+
+def applied_force(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """Generalized applied force: gravity, spring-dampers and the inputs."""
+    n = system.coordinate_count
+    f = system.gravity_force.copy()
+    if len(system.spring_names):
+        e, length, rate, arm_a, arm_b = spring_state(system, q, v)
+        tension = system.spring_k * (length - system.spring_free_m) + system.spring_c * rate
+        f += tension @ (point_jacobian(system, system.spring_a, arm_a, e)
+                        - point_jacobian(system, system.spring_b, arm_b, e))
+    nf = len(system.force_body)
+    if nf:
+        _, arms = point_positions(system, q, system.force_body, system.force_s)
+        f += inputs[:nf] @ point_jacobian(system, system.force_body, arms, system.force_dir)
+    if len(system.torque_b):
+        ft = np.zeros(n + 3)
+        np.add.at(ft, 3 * system.torque_b + 2, inputs[nf:])
+        np.add.at(ft, 3 * system.torque_a + 2, -inputs[nf:])
+        f += ft[:n]
+    return f
+
+
+def force_tangents(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray):
+    """(K_t, C_t) = (−∂f/∂q, −∂f/∂v) of the spring-dampers and point forces.
+
+    The spring's geometric stiffness and its stiffness along the line are exact;
+    the damper's geometric terms and the point forces' load stiffness (a moment arm
+    that turns) are left out, which changes the Newton rate but not the solution.
+    """
+    n = system.coordinate_count
+    k_t = np.zeros((n, n))
+    c_t = np.zeros((n, n))
+    if len(system.spring_names):
+        e, length, rate, arm_a, arm_b = spring_state(system, q, v)
+        tension = system.spring_k * (length - system.spring_free_m) + system.spring_c * rate
+        ga = np.stack([point_jacobian(system, system.spring_a, arm_a, np.tile(u, (len(e), 1)))
+                       for u in ([1.0, 0.0], [0.0, 1.0])], axis=1)
+        gb = np.stack([point_jacobian(system, system.spring_b, arm_b, np.tile(u, (len(e), 1)))
+                       for u in ([1.0, 0.0], [0.0, 1.0])], axis=1)
+        g = gb - ga                                                   # (k, 2, n): d(pb - pa)/dq
+        along = np.einsum("ki,kin->kn", e, g)                         # d(length)/dq
+        across = g - e[:, :, None] * along[:, None, :]
+        k_t += np.einsum("k,kn,km->nm", system.spring_k, along, along)
+        k_t += np.einsum("k,kin,kim->nm", tension / length, across, across)
+        c_t += np.einsum("k,kn,km->nm", system.spring_c, along, along)
+    return k_t, c_t
