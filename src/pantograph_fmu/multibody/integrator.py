@@ -21,8 +21,12 @@ is set-valued: |τ_k| ≤ τ_max,k, and τ_k = −τ_max,k sign ω_k when the jo
 τ_max,k = τ₀,k + μ_k r_k |λ_k| (a constant torque plus Coulomb friction on the pin
 of radius r_k under the joint's reaction force λ_k). It is written as the
 projection τ_k = proj[−τ_max, τ_max](τ_k − ρ ω_k), solved by a semi-smooth Newton
-method: a sticking joint gets the equation ω_k = 0 at the end of the step, so it
-does not creep; a slipping one gets its full friction torque.
+method: a sticking joint gets the equation ω_k = −c τ_k at the end of the step, a
+slipping one its full friction torque. The creep compliance c (default 1e-7 rad/s
+per N·m: a stuck joint under 10 N·m creeps at 1e-6 rad/s) only makes the torques
+of joints that stick together in one closed loop determinate (rigid bodies leave
+them statically indeterminate); the loop still breaks away when the friction of
+all its joints, weighted by their transmission ratios, is exceeded.
 
 The iteration matrix is built from the state at the start of every step and kept
 for the step (rebuilt only when a joint changes between sticking and slipping or
@@ -47,9 +51,9 @@ import scipy.linalg
 
 from pantograph_fmu.multibody.model import (
     System, applied_force, constraint_hessian_diagonal, constraint_jacobian, constraint_residual,
-    force_tangents, joint_rate_jacobian, perpendicular, point_jacobian, point_positions)
+    force_tangents, joint_rate_jacobian)
 
-SCHEMES = ("generalized-alpha", "hht", "newmark")
+SCHEMES = ("generalized-alpha", "hht")
 
 
 @dataclass(frozen=True)
@@ -66,23 +70,23 @@ def scheme_parameters(name: str, rho_infinity: float = 0.9, hht_alpha: float = 0
     """Second-order members of the family.
 
     ``generalized-alpha``: Chung & Hulbert's optimal choice for spectral radius
-    ρ∞ at infinite frequency; ``hht``: Hilber–Hughes–Taylor (α_m = 0, α_f = α);
-    ``newmark``: the trapezoidal rule (no numerical dissipation).
+    ρ∞ at infinite frequency; ``hht``: Hilber–Hughes–Taylor (α_m = 0, α_f = α).
+    Both need some dissipation (ρ∞ < 1, α > 0): at index 3 the undamped
+    trapezoidal rule lets velocities and reactions oscillate with period 2h and
+    grow (seen on the four-bar of the tests, divergent after 1.1 s at h = 1 ms).
 
-    >>> p = scheme_parameters("generalized-alpha", rho_infinity=1.0)
-    >>> (p.alpha_m, p.alpha_f, p.beta, p.gamma)
-    (0.5, 0.5, 0.25, 0.5)
+    >>> p = scheme_parameters("generalized-alpha", rho_infinity=0.5)
+    >>> (round(p.alpha_m, 12), round(p.alpha_f, 12), round(p.beta, 12), round(p.gamma, 12))
+    (0.0, 0.333333333333, 0.444444444444, 0.833333333333)
     """
     if name == "generalized-alpha":
-        if not 0.0 <= rho_infinity <= 1.0:
-            raise ValueError(f"rho_infinity must lie in [0, 1] (got {rho_infinity})")
+        if not 0.0 <= rho_infinity < 1.0:
+            raise ValueError(f"rho_infinity must lie in [0, 1) (got {rho_infinity})")
         am, af = (2 * rho_infinity - 1) / (rho_infinity + 1), rho_infinity / (rho_infinity + 1)
     elif name == "hht":
-        if not 0.0 <= hht_alpha <= 1.0 / 3.0:
-            raise ValueError(f"hht_alpha must lie in [0, 1/3] (got {hht_alpha})")
+        if not 0.0 < hht_alpha <= 1.0 / 3.0:
+            raise ValueError(f"hht_alpha must lie in (0, 1/3] (got {hht_alpha})")
         am, af = 0.0, hht_alpha
-    elif name == "newmark":
-        am, af = 0.0, 0.0
     else:
         raise ValueError(f"unknown scheme '{name}' (choose one of {', '.join(SCHEMES)})")
     gamma = 0.5 + af - am
@@ -120,55 +124,68 @@ class Stepper:
     """Steps a :class:`System` (friction on or off); holds no state between steps."""
 
     def __init__(self, system: System, scheme: SchemeParameters, friction: bool = True,
-                 tolerance_m: float = 1e-12, max_iterations: int = 40):
+                 creep_rad_per_s_per_Nm: float = 1e-7, tolerance_m: float = 1e-12, max_iterations: int = 40):
         self.system = system
         self.scheme = scheme
-        self.friction = friction and system.friction_count > 0
+        has_friction = (system.rev_friction_Nm > 0) | (system.rev_friction_m > 0)
+        # the joints whose friction torques are unknowns of the step (none with the switch off)
+        self.friction_joints = np.nonzero(has_friction)[0] if friction else np.zeros(0, int)
+        if not creep_rad_per_s_per_Nm > 0:
+            raise ValueError(f"creep_rad_per_s_per_Nm must be positive (got {creep_rad_per_s_per_Nm})")
+        self.creep = creep_rad_per_s_per_Nm
         self.tolerance_m = tolerance_m
         self.max_iterations = max_iterations
-        self.w = joint_rate_jacobian(system)
+        self.w = joint_rate_jacobian(system)[self.friction_joints]
         self.m = system.mass_diagonal
 
     # -- friction law -------------------------------------------------------------------------
+    def _joint_reactions(self, multipliers: np.ndarray) -> np.ndarray:
+        """The reaction forces (k, 2) of the friction joints, from the multipliers."""
+        return multipliers[:2 * self.system.friction_count].reshape(-1, 2)[self.friction_joints]
+
     def _friction_limit(self, multipliers: np.ndarray, scale: float) -> np.ndarray:
-        """τ_max of each revolute joint divided by ``scale``, from the (equally scaled) multipliers."""
-        lam = multipliers[:2 * self.system.friction_count].reshape(-1, 2)
-        return self.system.rev_friction_Nm / scale + self.system.rev_friction_m * np.hypot(lam[:, 0], lam[:, 1])
+        """τ_max of each friction joint divided by ``scale``, from the (equally scaled) multipliers."""
+        lam = self._joint_reactions(multipliers)
+        k = self.friction_joints
+        return self.system.rev_friction_Nm[k] / scale + self.system.rev_friction_m[k] * np.hypot(lam[:, 0], lam[:, 1])
 
     def _reaction_direction(self, multipliers: np.ndarray) -> np.ndarray:
-        """d|λ_k|/dλ_k for each joint (k, 2); zero where the reaction vanishes."""
-        lam = multipliers[:2 * self.system.friction_count].reshape(-1, 2)
+        """d|λ_k|/dλ_k for each friction joint (k, 2); zero where the reaction vanishes."""
+        lam = self._joint_reactions(multipliers)
         norm = np.hypot(lam[:, 0], lam[:, 1])
         return np.where(norm[:, None] > 0, lam / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
 
     # -- initial state ------------------------------------------------------------------------
-    def initial_state(self, q: np.ndarray, v: np.ndarray, inputs: np.ndarray, time_s: float = 0.0) -> State:
+    def initial_state(self, q: np.ndarray, v: np.ndarray, inputs: np.ndarray, time_s: float = 0.0,
+                      driver_acceleration: np.ndarray = np.zeros(0)) -> State:
         """A state with consistent accelerations, reactions and friction torques at (q, v).
 
         Joints at rest stick if the torque that holds them is within their friction
         limit, and slip with the limit torque otherwise (an active-set iteration).
         """
-        s, n, nc, nr = self.system, self.system.coordinate_count, self.system.constraint_count, \
-            self.system.friction_count if self.friction else 0
+        s, n, nc = self.system, self.system.coordinate_count, self.system.constraint_count
+        nr = len(self.friction_joints)
         q, v = np.array(q, float), np.array(v, float)
         jac = constraint_jacobian(s, q)
         eps = 1e-7
         # Φ_q q̈ = −(Φ_q q̇)_q q̇, by a central difference along q̇ (exact for q̇ = 0)
         curvature = (constraint_jacobian(s, q + eps * v) - constraint_jacobian(s, q - eps * v)) @ v / (2 * eps)
         f = applied_force(s, q, v, inputs)
-        omega = self.w @ v if nr else np.zeros(0)
+        omega = self.w @ v
         sticking = np.abs(omega) < 1e-12
         torque = np.zeros(nr)
         lam = np.zeros(nc)
         for _ in range(50):
-            stick_rows = self.w[:nr][sticking]
+            stick_rows = self.w[sticking]
             k = np.block([[np.diag(self.m), jac.T, -stick_rows.T],
                           [jac, np.zeros((nc, nc + len(stick_rows)))],
                           [stick_rows, np.zeros((len(stick_rows), nc + len(stick_rows)))]])
             slip_torque = np.where(sticking, 0.0, torque)
-            rhs = np.concatenate([f + (self.w[:nr].T @ slip_torque if nr else 0.0), -curvature,
+            rhs = np.concatenate([f + self.w.T @ slip_torque,
+                                  -curvature + np.pad(driver_acceleration, (nc - len(driver_acceleration), 0)),
                                   np.zeros(len(stick_rows))])
-            x = np.linalg.solve(k, rhs)
+            # least squares: joints that stick together in a loop leave their torques indeterminate
+            x = np.linalg.lstsq(k, rhs, rcond=None)[0]
             acc, lam = x[:n], x[n:n + nc]
             if not nr:
                 break
@@ -183,21 +200,25 @@ class Stepper:
                 break
             sticking = sticking & ~breaks
             torque = new_torque
-        return State(float(time_s), q, v, acc, acc.copy(), lam, torque)
+        torques = np.zeros(s.friction_count)
+        torques[self.friction_joints] = torque
+        return State(float(time_s), q, v, acc, acc.copy(), lam, torques)
 
     # -- one step -----------------------------------------------------------------------------
-    def step(self, state: State, h: float, inputs: np.ndarray) -> State:
-        """The state after a step of ``h`` seconds with ``inputs`` held at their end-of-step values."""
+    def step(self, state: State, h: float, inputs: np.ndarray, targets: np.ndarray = np.zeros(0)) -> State:
+        """The state after a step of ``h`` seconds with ``inputs`` (and the drivers' ``targets``)
+        at their end-of-step values."""
         s, p = self.system, self.scheme
         n, nc = s.coordinate_count, s.constraint_count
-        nr = s.friction_count if self.friction else 0
+        nr = len(self.friction_joints)
         beta_p = (1 - p.alpha_m) / ((1 - p.alpha_f) * p.beta * h * h)
         gamma_p = p.gamma / (p.beta * h)
         a0, acc0 = state.algorithmic_acceleration, state.acceleration
         q_pred = state.q + h * state.v + (h * h * (0.5 - p.beta)) * a0
         v_pred = state.v + (h * (1 - p.gamma)) * a0
         acc_known = (p.alpha_m * a0 - p.alpha_f * acc0) / (1 - p.alpha_f)
-        w = self.w[:nr]
+        w = self.w
+        creep = self.creep * beta_p / gamma_p         # ∂(stick residual)/∂(scaled torque)
 
         def kinematics(q1):
             a1 = (q1 - q_pred) / (p.beta * h * h)
@@ -212,10 +233,10 @@ class Stepper:
             if nr:
                 r_dyn -= w.T @ tau
                 limit = self._friction_limit(lam, beta_p)
-                trial = tau - (w @ v1) / gamma_p
+                trial = tau - (w @ v1) / gamma_p - creep * tau
                 sticking = np.abs(trial) <= limit
                 r_fric = tau - np.clip(trial, -limit, limit)
-            return np.concatenate([r_dyn, constraint_residual(s, q1), r_fric]), jac, sticking, v1
+            return np.concatenate([r_dyn, constraint_residual(s, q1, targets), r_fric]), jac, sticking, v1
 
         def iteration_matrix(q1, v1, lam, tau, jac, sticking):
             k_t, c_t = force_tangents(s, q1, v1, inputs)
@@ -225,18 +246,19 @@ class Stepper:
             if not nr:
                 return np.block(blocks)
             fric_lam = np.zeros((nr, nc))
-            trial = tau - (w @ v1) / gamma_p
-            slope = s.rev_friction_m[:, None] * self._reaction_direction(lam) * np.sign(trial)[:, None]
+            trial = tau - (w @ v1) / gamma_p - creep * tau
+            joints = self.friction_joints
+            slope = s.rev_friction_m[joints, None] * self._reaction_direction(lam) * np.sign(trial)[:, None]
             k = np.arange(nr)
-            fric_lam[k, 2 * k] = np.where(sticking, 0.0, -slope[:, 0])
-            fric_lam[k, 2 * k + 1] = np.where(sticking, 0.0, -slope[:, 1])
+            fric_lam[k, 2 * joints] = np.where(sticking, 0.0, -slope[:, 0])
+            fric_lam[k, 2 * joints + 1] = np.where(sticking, 0.0, -slope[:, 1])
             return np.block([[top, jac.T, -w.T],
                              [jac, np.zeros((nc, nc + nr))],
-                             [w * sticking[:, None], fric_lam, np.diag((~sticking).astype(float))]])
+                             [w * sticking[:, None], fric_lam, np.diag(np.where(sticking, creep, 1.0))]])
 
         q1 = state.q + h * state.v + (0.5 * h * h) * a0
         lam = state.multipliers_N / beta_p
-        tau = state.friction_torque_Nm[:nr] / beta_p
+        tau = state.friction_torque_Nm[self.friction_joints] / beta_p
         r, jac, sticking, v1 = residual(q1, lam, tau)
         factor, factored_set = None, None
         previous = np.inf
@@ -262,55 +284,32 @@ class Stepper:
         v1, acc1 = kinematics(q1)
         a1 = (q1 - q_pred) / (p.beta * h * h)
         torque = np.zeros(s.friction_count)
-        torque[:nr] = tau * beta_p
+        torque[self.friction_joints] = tau * beta_p
         return State(state.time_s + h, q1, v1, acc1, a1, lam * beta_p, torque)
 
 
-@dataclass(frozen=True)
-class PointDriver:
-    """A static condition: the coordinate along ``direction`` of a body point equals ``target_m``."""
-
-    body: int
-    offset_m: tuple[float, float]
-    direction: tuple[float, float]
-    target_m: float
-
-
-def static_equilibrium(system: System, q_guess: np.ndarray, inputs: np.ndarray, drivers=(),
+def static_equilibrium(system: System, q_guess: np.ndarray, inputs: np.ndarray, targets: np.ndarray = np.zeros(0),
                        tolerance_m: float = 1e-12, max_iterations: int = 100):
-    """Frictionless static equilibrium, optionally with points held by drivers.
+    """Frictionless static equilibrium: f(q, 0, u) = Φ_qᵀ λ, Φ(q, targets) = 0.
 
-    Solves f(q, 0, u) = Φ_qᵀ λ + Dᵀ μ, Φ(q) = 0, D(q) = target. Returns
-    (q, λ, μ): μ_k is the force with which driver k pushes its point against its
-    direction (for a driver along +z at the head: the contact force).
+    Returns (q, λ); the last entries of λ are the drivers' forces (see
+    :class:`~pantograph_fmu.multibody.model.PointDriver`).
     """
-    s, n, nc, nd = system, system.coordinate_count, system.constraint_count, len(drivers)
-    bodies = np.array([d.body for d in drivers], dtype=int)
-    offsets = np.array([d.offset_m for d in drivers], dtype=float).reshape(-1, 2)
-    directions = np.array([d.direction for d in drivers], dtype=float).reshape(-1, 2)
-    targets = np.array([d.target_m for d in drivers], dtype=float)
+    s, n, nc = system, system.coordinate_count, system.constraint_count
     q = np.array(q_guess, float)
-    lam, mu = np.zeros(nc), np.zeros(nd)
+    lam = np.zeros(nc)
     zero_v = np.zeros(n)
     for _ in range(max_iterations):
         jac = constraint_jacobian(s, q)
-        points, arms = point_positions(s, q, bodies, offsets)
-        d_jac = point_jacobian(s, bodies, arms, directions)
-        r = np.concatenate([jac.T @ lam + d_jac.T @ mu - applied_force(s, q, zero_v, inputs),
-                            constraint_residual(s, q), np.einsum("ij,ij->i", points, directions) - targets])
+        r = np.concatenate([jac.T @ lam - applied_force(s, q, zero_v, inputs), constraint_residual(s, q, targets)])
         k_t, _ = force_tangents(s, q, zero_v, inputs)
         top = k_t + np.diag(constraint_hessian_diagonal(s, q, lam))
-        driver_curvature = np.zeros(n + 3)
-        np.add.at(driver_curvature, 3 * bodies + 2, -mu * np.einsum("ij,ij->i", directions, arms))
-        top[np.diag_indices(n)] += driver_curvature[:n]
-        k = np.block([[top, jac.T, d_jac.T], [jac, np.zeros((nc, nc + nd))], [d_jac, np.zeros((nd, nc + nd))]])
-        dx = np.linalg.solve(k, r)
+        dx = np.linalg.solve(np.block([[top, jac.T], [jac, np.zeros((nc, nc))]]), r)
         step = np.abs(dx[:n]).max()
         scale = min(1.0, 0.2 / step) if step > 0 else 1.0      # limit the first, far-off updates
         q -= scale * dx[:n]
-        lam -= scale * dx[n:n + nc]
-        mu -= scale * dx[n + nc:]
+        lam -= scale * dx[n:]
         if step <= tolerance_m:
-            return q, lam, mu
+            return q, lam
     raise ConvergenceError(f"static equilibrium did not converge in {max_iterations} iterations "
                            f"(last change {step:.3e})")

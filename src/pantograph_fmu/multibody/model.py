@@ -110,6 +110,21 @@ class Torque:
 
 
 @dataclass(frozen=True)
+class PointDriver:
+    """A rheonomic constraint: the coordinate along ``direction`` of a point of ``body`` equals a target.
+
+    The target is given per step (or per static solve); the multiplier is the force
+    with which the driver pushes the point against ``direction`` (a driver along +z
+    on the collector head is a rigid contact wire, its multiplier the contact force).
+    """
+
+    name: str
+    body: str
+    point_m: tuple[float, float]
+    direction: tuple[float, float] = (0.0, 1.0)
+
+
+@dataclass(frozen=True)
 class System:
     """The arrays of a compiled planar multibody system (see :func:`compile_system`)."""
 
@@ -133,6 +148,11 @@ class System:
     pri_sb: np.ndarray
     pri_normal: np.ndarray               # (np, 2) normal to the axis, fixed in body a
     pri_angle_rad: np.ndarray            # (np,) reference relative angle theta_b - theta_a
+    # point drivers
+    driver_names: tuple[str, ...]
+    driver_body: np.ndarray
+    driver_s: np.ndarray
+    driver_dir: np.ndarray
     # spring-dampers
     spring_names: tuple[str, ...]
     spring_a: np.ndarray
@@ -161,7 +181,7 @@ class System:
 
     @property
     def constraint_count(self) -> int:
-        return 2 * len(self.rev_names) + 2 * len(self.pri_names)
+        return 2 * len(self.rev_names) + 2 * len(self.pri_names) + len(self.driver_names)
 
     @property
     def friction_count(self) -> int:
@@ -209,7 +229,8 @@ def _check_non_negative(owner: str, name: str, value: float) -> None:
 def compile_system(bodies, joints, springs=(), inputs=()) -> System:
     """Check a description and turn it into a :class:`System`.
 
-    ``joints`` holds :class:`RevoluteJoint` and :class:`PrismaticJoint`; ``inputs``
+    ``joints`` holds :class:`RevoluteJoint`, :class:`PrismaticJoint` and
+    :class:`PointDriver`; ``inputs``
     holds :class:`PointForce` and :class:`Torque` (their values are given per step).
     """
     names = tuple(b.name for b in bodies)
@@ -236,6 +257,8 @@ def compile_system(bodies, joints, springs=(), inputs=()) -> System:
 
     revs = [j for j in joints if isinstance(j, RevoluteJoint)]
     pris = [j for j in joints if isinstance(j, PrismaticJoint)]
+    drivers = [j for j in joints if isinstance(j, PointDriver)]
+    db = np.array([index(f"driver '{d.name}'", d.body) for d in drivers], dtype=int)
     for j in revs:
         for attr in ("friction_torque_Nm", "friction_coefficient", "pin_radius_m"):
             _check_non_negative(f"joint '{j.name}'", attr, getattr(j, attr))
@@ -283,6 +306,10 @@ def compile_system(bodies, joints, springs=(), inputs=()) -> System:
         pri_names=tuple(j.name for j in pris), pri_a=pa, pri_b=pb, pri_sa=psa, pri_sb=psb,
         pri_normal=np.array(normals, dtype=float).reshape(-1, 2),
         pri_angle_rad=np.array([ref_all[3 * b + 2] - ref_all[3 * a + 2] for a, b in zip(pa, pb)], dtype=float),
+        driver_names=tuple(d.name for d in drivers), driver_body=db,
+        driver_s=np.array([offset(i, d.point_m) for d, i in zip(drivers, db)]).reshape(-1, 2),
+        driver_dir=np.array([np.asarray(d.direction, float) / np.linalg.norm(d.direction) for d in drivers]
+                            ).reshape(-1, 2),
         spring_names=tuple(s.name for s in springs), spring_a=sa, spring_b=sb, spring_sa=ssa, spring_sb=ssb,
         spring_k=np.array([s.stiffness_N_per_m for s in springs], dtype=float),
         spring_c=np.array([s.damping_Ns_per_m for s in springs], dtype=float),
@@ -322,8 +349,11 @@ def point_jacobian(system: System, bodies: np.ndarray, arms: np.ndarray, directi
     return rows[:, :n]
 
 
-def constraint_residual(system: System, q: np.ndarray) -> np.ndarray:
-    """Φ(q): two rows per revolute joint, then two per prismatic joint [m, m, rad, m]."""
+def constraint_residual(system: System, q: np.ndarray, targets: np.ndarray = np.zeros(0)) -> np.ndarray:
+    """Φ(q): two rows per revolute joint, two per prismatic joint [rad, m], one per driver [m].
+
+    ``targets`` holds the drivers' target coordinates [m].
+    """
     ra, _ = point_positions(system, q, system.rev_a, system.rev_sa)
     rb, _ = point_positions(system, q, system.rev_b, system.rev_sb)
     qe = extended(system, q)
@@ -332,7 +362,9 @@ def constraint_residual(system: System, q: np.ndarray) -> np.ndarray:
     normal = rotate(qe[system.pri_a, 2], system.pri_normal)
     slide = np.einsum("ij,ij->i", normal, pb - pa)
     turn = qe[system.pri_b, 2] - qe[system.pri_a, 2] - system.pri_angle_rad
-    return np.concatenate([(ra - rb).reshape(-1), np.stack([turn, slide], axis=1).reshape(-1)])
+    pd, _ = point_positions(system, q, system.driver_body, system.driver_s)
+    driven = np.einsum("ij,ij->i", pd, system.driver_dir) - targets
+    return np.concatenate([(ra - rb).reshape(-1), np.stack([turn, slide], axis=1).reshape(-1), driven])
 
 
 def constraint_jacobian(system: System, q: np.ndarray) -> np.ndarray:
@@ -358,11 +390,13 @@ def constraint_jacobian(system: System, q: np.ndarray) -> np.ndarray:
                               - point_jacobian(system, system.pri_a, arm_pa, normal))
         # the normal turns with body a
         pri[2 * k + 1, 3 * system.pri_a + 2] += np.einsum("ij,ij->i", perpendicular(normal), pb - pa)
-    return np.concatenate([rev, pri[:, :n]])
+    _, arm_d = point_positions(system, q, system.driver_body, system.driver_s)
+    drv = point_jacobian(system, system.driver_body, arm_d, system.driver_dir)
+    return np.concatenate([rev, pri[:, :n], drv])
 
 
 def constraint_hessian_diagonal(system: System, q: np.ndarray, multipliers: np.ndarray) -> np.ndarray:
-    """The angle–angle terms of d(Φ_qᵀ λ)/dq of the revolute joints (a diagonal, (3 nb,)).
+    """The angle–angle terms of d(Φ_qᵀ λ)/dq of the revolute joints and drivers (a diagonal, (3 nb,)).
 
     The prismatic joints' second derivatives are left out: the Newton iteration
     converges to the same solution without them (they only change its rate).
@@ -374,6 +408,11 @@ def constraint_hessian_diagonal(system: System, q: np.ndarray, multipliers: np.n
     out = np.zeros(n + 3)
     np.add.at(out, 3 * system.rev_a + 2, -np.einsum("ij,ij->i", lam, arm_a))
     np.add.at(out, 3 * system.rev_b + 2, np.einsum("ij,ij->i", lam, arm_b))
+    nd = len(system.driver_names)
+    if nd:
+        _, arm_d = point_positions(system, q, system.driver_body, system.driver_s)
+        np.add.at(out, 3 * system.driver_body + 2,
+                  -multipliers[len(multipliers) - nd:] * np.einsum("ij,ij->i", system.driver_dir, arm_d))
     return out[:n]
 
 
@@ -408,6 +447,9 @@ def spring_tension_N(system: System, q: np.ndarray, v: np.ndarray) -> np.ndarray
 def applied_force(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray) -> np.ndarray:
     """Generalized applied force: gravity, spring-dampers and the inputs."""
     n = system.coordinate_count
+    if len(inputs) != len(system.input_names):
+        raise ValueError(f"expected {len(system.input_names)} input values "
+                         f"({', '.join(system.input_names)}), got {len(inputs)}")
     f = system.gravity_force.copy()
     if len(system.spring_names):
         e, length, rate, arm_a, arm_b = spring_state(system, q, v)
