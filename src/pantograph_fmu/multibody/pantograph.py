@@ -1,0 +1,247 @@
+"""The 160 km/h single-arm pantograph as data on the planar multibody core.
+
+Kinematic chain (x forward, z up; parameter file ``multibody_parameters.toml``)::
+
+    base frame ── A ── lower arm ── B (knee) ── upper arm ── E ── head support ═ head (prismatic, springs)
+         └──── D ── lower guide rod ── C (knee lever of the upper arm)
+    lower arm ── F ── upper guide rod ── G (lever of the head support)
+
+A-B-C-D is the four-bar that raises the upper arm as the lower arm turns (the head
+moves near vertically); B-E-G-F keeps the head support level. The head slides
+vertically on the head support on a left and a right spring-damper (in the plane
+they act in parallel; head roll is a later, out-of-plane addition). The pneumatic
+drive is a torque at A, computed so that the static contact force at the nominal
+working height is ``drive.static_contact_force_N``.
+
+>>> pantograph = build(default_parameters())
+>>> round(pantograph.drive_torque_Nm, 1) > 0, pantograph.system.coordinate_count, pantograph.system.constraint_count
+(True, 18, 16)
+>>> round(working_height_m(pantograph, pantograph.system.reference_q), 9)
+1.7
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import brentq
+
+from modelkit.parameters import ParameterSet
+from pantograph_fmu.multibody.model import (
+    GRAVITY_M_PER_S2, Body, PointDriver, PointForce, PrismaticJoint, RevoluteJoint, SpringDamper, System, Torque, applied_force,
+    compile_system, constraint_jacobian, point_positions)
+
+PARAMETER_FILE = Path(__file__).resolve().parent.parent / "multibody_parameters.toml"
+
+# revolute joints by name: (body a, body b, the friction parameter's key)
+JOINTS = {
+    "lower_arm_pivot": (None, "lower_arm"),
+    "knee": ("lower_arm", "upper_arm"),
+    "knee_lever": ("upper_arm", "lower_guide_rod"),
+    "guide_rod_pivot": (None, "lower_guide_rod"),
+    "head_pivot": ("upper_arm", "head_support"),
+    "upper_rod_lower": ("lower_arm", "upper_guide_rod"),
+    "upper_rod_head": ("head_support", "upper_guide_rod"),
+}
+LOADED_BODIES = ("head", "upper_arm", "lower_arm")      # the bodies with external force inputs
+
+
+def default_parameters() -> ParameterSet:
+    return ParameterSet.from_file(PARAMETER_FILE)
+
+
+def _direction(angle_rad: float) -> np.ndarray:
+    return np.array([np.cos(angle_rad), np.sin(angle_rad)])
+
+
+def _rotated(angle_rad: float, v) -> np.ndarray:
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def _circles(centre_a, radius_a, centre_b, radius_b, closing: str):
+    """Both intersections of two circles; ValueError naming ``closing`` if they do not meet."""
+    d = np.asarray(centre_b) - np.asarray(centre_a)
+    dist = float(np.linalg.norm(d))
+    along = (radius_a ** 2 - radius_b ** 2 + dist ** 2) / (2 * dist)
+    if radius_a ** 2 - along ** 2 < 0:
+        raise ValueError(f"the linkage cannot close: {closing} does not reach (distance {dist:.4f} m)")
+    across = np.sqrt(radius_a ** 2 - along ** 2)
+    e = d / dist
+    normal = np.array([-e[1], e[0]])
+    return centre_a + along * e + across * normal, centre_a + along * e - across * normal
+
+
+def _closest_angle(candidates, target_rad: float) -> float:
+    return min(candidates, key=lambda a: abs((a - target_rad + np.pi) % (2 * np.pi) - np.pi))
+
+
+def configuration(p: ParameterSet, lower_arm_angle_rad: float) -> dict:
+    """Joint points, body angles and centres of mass for a lower-arm angle (closed form).
+
+    >>> c = configuration(default_parameters(), np.radians(20.0))
+    >>> round(float(np.degrees(c["angle"]["upper_arm"])), 2), round(float(np.degrees(c["angle"]["head"])), 3)
+    (161.12, 0.012)
+    """
+    a = np.array([0.0, p["base.pivot_height_m"]])
+    d = a + np.array([p["base.guide_rod_pivot_x_m"], p["base.guide_rod_pivot_z_m"]])
+    phi1 = float(lower_arm_angle_rad)
+    b = a + p["lower_arm.length_m"] * _direction(phi1)
+    lever_angle = np.radians(p["upper_arm.knee_lever_angle_deg"])
+    # the lever B->C points along E->B turned by the lever angle; pick the branch nearest the design
+    candidates = [np.arctan2(*(c - b)[::-1]) - np.pi - lever_angle
+                  for c in _circles(b, p["upper_arm.knee_lever_m"], d, p["lower_guide_rod.length_m"],
+                                    "lower_guide_rod.length_m")]
+    reference = np.radians(p["upper_arm.reference_angle_deg"])
+    theta2 = reference + (_closest_angle(candidates, reference) - reference + np.pi) % (2 * np.pi) - np.pi
+    c = b + p["upper_arm.knee_lever_m"] * _direction(theta2 + np.pi + lever_angle)
+    e = b + p["upper_arm.length_m"] * _direction(theta2)
+    f = b + _rotated(phi1, (p["upper_guide_rod.lower_point_x_m"], p["upper_guide_rod.lower_point_z_m"]))
+    g_local = np.array([p["upper_guide_rod.head_point_x_m"], p["upper_guide_rod.head_point_z_m"]])
+    candidates = [np.arctan2(*(g - e)[::-1]) - np.arctan2(g_local[1], g_local[0])
+                  for g in _circles(e, float(np.linalg.norm(g_local)), f, p["upper_guide_rod.length_m"],
+                                    "upper_guide_rod.length_m")]
+    theta5 = _closest_angle(candidates, 0.0)
+    theta5 = (theta5 + np.pi) % (2 * np.pi) - np.pi
+    g = e + _rotated(theta5, g_local)
+    points = {"lower_arm_pivot": a, "knee": b, "knee_lever": c, "guide_rod_pivot": d, "head_pivot": e,
+              "upper_rod_lower": f, "upper_rod_head": g,
+              "head_centre": e + _rotated(theta5, (0.0, p["head.centre_height_m"])),
+              "contact": e + _rotated(theta5, (0.0, p["head.contact_height_m"]))}
+    angle = {"lower_arm": phi1, "upper_arm": theta2, "lower_guide_rod": float(np.arctan2(*(c - d)[::-1])),
+             "upper_guide_rod": float(np.arctan2(*(g - f)[::-1])), "head_support": theta5, "head": theta5}
+    centre = {"lower_arm": a + p["lower_arm.centre_fraction"] * (b - a),
+              "upper_arm": b + p["upper_arm.centre_fraction"] * (e - b),
+              "lower_guide_rod": (c + d) / 2, "upper_guide_rod": (f + g) / 2,
+              "head_support": e + _rotated(theta5, (0.0, p["head_support.centre_height_m"])),
+              "head": points["head_centre"]}
+    return {"points": points, "angle": angle, "centre": centre}
+
+
+def lower_arm_angle_for_height(p: ParameterSet, working_height_m: float) -> float:
+    """The lower-arm angle [rad] at which the contact strip is ``working_height_m`` above the base."""
+    angles = np.radians(np.arange(0.5, 80.0, 0.5))
+    heights = []
+    for phi in angles:
+        try:
+            heights.append(configuration(p, phi)["points"]["contact"][1])
+        except ValueError:
+            heights.append(np.nan)
+    heights = np.array(heights)
+    above = np.nonzero((heights[:-1] - working_height_m) * (heights[1:] - working_height_m) <= 0)[0]
+    if not len(above):
+        raise ValueError(
+            f"working height {working_height_m} m cannot be reached: the linkage reaches "
+            f"{np.nanmin(heights):.3f}-{np.nanmax(heights):.3f} m (check lower_arm.length_m, upper_arm.length_m, "
+            f"base.pivot_height_m and the guide rods)")
+    i = above[0]
+    return brentq(lambda phi: configuration(p, phi)["points"]["contact"][1] - working_height_m,
+                  angles[i], angles[i + 1], xtol=1e-15)
+
+
+def describe(p: ParameterSet, lower_arm_angle_rad: float, held_by_wire: bool = False):
+    """(bodies, joints, springs, inputs) of the pantograph in the configuration of ``lower_arm_angle_rad``.
+
+    ``held_by_wire`` adds a vertical driver at the contact strip (a rigid wire; its
+    multiplier is the contact force) for static characteristics and slow sweeps.
+    """
+    config = configuration(p, lower_arm_angle_rad)
+    pts, angle, centre = config["points"], config["angle"], config["centre"]
+    bodies = [Body(name, p[f"{name}.mass_kg"], p[f"{name}.inertia_kgm2"], tuple(centre[name]), angle[name])
+              for name in ("lower_arm", "upper_arm", "lower_guide_rod", "upper_guide_rod", "head_support", "head")]
+    friction = p["friction.pin_friction_coefficient"]
+    joints = [RevoluteJoint(name, body_a, body_b, tuple(pts[name]), friction_torque_Nm=p[f"friction.{name}_Nm"],
+                            friction_coefficient=friction, pin_radius_m=p["friction.pin_radius_m"])
+              for name, (body_a, body_b) in JOINTS.items()]
+    up = _rotated(angle["head_support"], (0.0, 1.0))
+    joints.append(PrismaticJoint("head_guide", "head_support", "head", tuple(pts["head_centre"]), tuple(up)))
+    if held_by_wire:
+        joints.append(PointDriver("wire", "head", tuple(pts["contact"]), (0.0, 1.0)))
+    # the springs are at their static length under the nominal contact force and the head's weight
+    # (both vertical; the guide is tilted by the head support's pitch)
+    stiffness, damping = p["head.suspension_stiffness_N_per_m"], p["head.suspension_damping_Ns_per_m"]
+    static_load_N = (p["drive.static_contact_force_N"] + p["head.mass_kg"] * GRAVITY_M_PER_S2) * np.cos(
+        angle["head_support"])
+    length_m = p["head.centre_height_m"]
+    springs = [SpringDamper(f"suspension_{side}", "head_support", tuple(pts["head_pivot"]), "head",
+                            tuple(pts["head_centre"]), stiffness / 2, damping / 2,
+                            free_length_m=length_m + static_load_N / stiffness) for side in ("left", "right")]
+    inputs = [PointForce("contact_force_N", "head", tuple(pts["contact"]), (0.0, -1.0))]
+    for body in LOADED_BODIES:
+        inputs += [PointForce(f"{body}_force_x_N", body, tuple(centre[body]), (1.0, 0.0)),
+                   PointForce(f"{body}_force_z_N", body, tuple(centre[body]), (0.0, 1.0))]
+    inputs.append(Torque("drive_torque_Nm", None, "lower_arm"))
+    inputs += [Torque(f"{body}_moment_Nm", None, body) for body in LOADED_BODIES]
+    return bodies, joints, springs, inputs
+
+
+@dataclass(frozen=True)
+class Pantograph:
+    """The compiled pantograph at its nominal working height, with its drive torque."""
+
+    parameters: ParameterSet
+    system: System              # contact force as an input
+    held_system: System         # the same, with the contact strip held by a rigid wire (a driver)
+    drive_torque_Nm: float
+    friction: bool
+
+    def inputs(self, contact_force_N: float = 0.0, **external: float) -> np.ndarray:
+        """The input vector: contact force, the drive torque and any external force (by input name)."""
+        u = np.zeros(len(self.system.input_names))
+        u[self.system.input_index("contact_force_N")] = contact_force_N
+        u[self.system.input_index("drive_torque_Nm")] = self.drive_torque_Nm
+        for name, value in external.items():
+            u[self.system.input_index(name)] = value
+        return u
+
+
+def _check_parameters(p: ParameterSet) -> None:
+    low, high, nominal = p["working_range.lowest_m"], p["working_range.highest_m"], p["drive.nominal_working_height_m"]
+    if not low < high:
+        raise ValueError(f"working_range.lowest_m ({low}) must be below working_range.highest_m ({high})")
+    if not low <= nominal <= high:
+        raise ValueError(f"drive.nominal_working_height_m ({nominal}) must lie in the working range {low}-{high} m")
+    for height in (low, high):
+        lower_arm_angle_for_height(p, height)
+
+
+def build(p: ParameterSet) -> Pantograph:
+    """Compile the pantograph at ``drive.nominal_working_height_m`` and compute its drive torque.
+
+    The drive torque T makes the nominal configuration, with the springs at their
+    static length, a static equilibrium under the static contact force: the
+    generalized forces f + T e_T lie in the span of Φ_qᵀ (solved by least squares;
+    the head's own balance holds by the springs' free length).
+    """
+    _check_parameters(p)
+    phi = lower_arm_angle_for_height(p, p["drive.nominal_working_height_m"])
+    system = compile_system(*describe(p, phi))
+    held = compile_system(*describe(p, phi, held_by_wire=True))
+    q = system.reference_q
+    zero_v = np.zeros(system.coordinate_count)
+    u = np.zeros(len(system.input_names))
+    u[system.input_index("contact_force_N")] = p["drive.static_contact_force_N"]
+    f = applied_force(system, q, zero_v, u)
+    u_torque = np.zeros_like(u)
+    u_torque[system.input_index("drive_torque_Nm")] = 1.0
+    e_torque = applied_force(system, q, zero_v, u_torque) - applied_force(system, q, zero_v, np.zeros_like(u))
+    a = np.column_stack([constraint_jacobian(system, q).T, -e_torque])
+    x, *_ = np.linalg.lstsq(a, f, rcond=None)
+    imbalance = np.abs(a @ x - f).max()
+    if imbalance > 1e-6:
+        raise ValueError(f"no drive torque balances the nominal configuration (residual {imbalance:.2e} N)")
+    return Pantograph(p, system, held, float(x[-1]), bool(p["friction.enabled"]))
+
+
+def working_height_m(pantograph: Pantograph, q: np.ndarray) -> float:
+    """Height of the contact strip above the base's mounting plane [m]."""
+    s = pantograph.system
+    index = s.input_index("contact_force_N")
+    positions, _ = point_positions(s, q, s.force_body[index:index + 1], s.force_s[index:index + 1])
+    return float(positions[0, 1])
+
+
+def head_pitch_rad(pantograph: Pantograph, q: np.ndarray) -> float:
+    """Pitch angle of the head (0 when level) [rad]."""
+    return float(q[3 * pantograph.system.body("head") + 2])
