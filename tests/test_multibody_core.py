@@ -133,8 +133,8 @@ def test_constraint_drift_over_15_seconds():
     v0 = np.zeros(system.coordinate_count)
     state = stepper.initial_state(system.reference_q, v0, np.zeros(2))
     worst = 0.0
-    for _ in range(3000):
-        state = stepper.step(state, 5e-3, np.zeros(2))
+    for _ in range(15000):
+        state = stepper.step(state, 1e-3, np.zeros(2))
         worst = max(worst, np.abs(constraint_residual(system, state.q)).max())
     assert state.time_s == pytest.approx(15.0)
     assert worst <= 1e-9

@@ -47,8 +47,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.linalg
 
+from pantograph_fmu.multibody import kernels
 from pantograph_fmu.multibody.model import (
     System, applied_force, constraint_hessian_diagonal, constraint_jacobian, constraint_residual,
     force_tangents, joint_rate_jacobian)
@@ -208,84 +208,29 @@ class Stepper:
     def step(self, state: State, h: float, inputs: np.ndarray, targets: np.ndarray = np.zeros(0)) -> State:
         """The state after a step of ``h`` seconds with ``inputs`` (and the drivers' ``targets``)
         at their end-of-step values."""
-        s, p = self.system, self.scheme
-        n, nc = s.coordinate_count, s.constraint_count
-        nr = len(self.friction_joints)
-        beta_p = (1 - p.alpha_m) / ((1 - p.alpha_f) * p.beta * h * h)
-        gamma_p = p.gamma / (p.beta * h)
-        a0, acc0 = state.algorithmic_acceleration, state.acceleration
-        q_pred = state.q + h * state.v + (h * h * (0.5 - p.beta)) * a0
-        v_pred = state.v + (h * (1 - p.gamma)) * a0
-        acc_known = (p.alpha_m * a0 - p.alpha_f * acc0) / (1 - p.alpha_f)
-        w = self.w
-        creep = self.creep * beta_p / gamma_p         # ∂(stick residual)/∂(scaled torque)
-
-        def kinematics(q1):
-            a1 = (q1 - q_pred) / (p.beta * h * h)
-            return v_pred + (p.gamma * h) * a1, (1 - p.alpha_m) / (1 - p.alpha_f) * a1 + acc_known
-
-        def residual(q1, lam, tau):
-            v1, acc1 = kinematics(q1)
-            jac = constraint_jacobian(s, q1)
-            r_dyn = self.m * acc1 / beta_p + jac.T @ lam - applied_force(s, q1, v1, inputs) / beta_p
-            r_fric = np.zeros(0)
-            sticking = np.zeros(0, bool)
-            if nr:
-                r_dyn -= w.T @ tau
-                limit = self._friction_limit(lam, beta_p)
-                trial = tau - (w @ v1) / gamma_p - creep * tau
-                sticking = np.abs(trial) <= limit
-                r_fric = tau - np.clip(trial, -limit, limit)
-            return np.concatenate([r_dyn, constraint_residual(s, q1, targets), r_fric]), jac, sticking, v1
-
-        def iteration_matrix(q1, v1, lam, tau, jac, sticking):
-            k_t, c_t = force_tangents(s, q1, v1, inputs)
-            top = np.diag(self.m) + (k_t + gamma_p * c_t) / beta_p
-            top[np.diag_indices(n)] += constraint_hessian_diagonal(s, q1, lam)
-            blocks = [[top, jac.T], [jac, np.zeros((nc, nc))]]
-            if not nr:
-                return np.block(blocks)
-            fric_lam = np.zeros((nr, nc))
-            trial = tau - (w @ v1) / gamma_p - creep * tau
-            joints = self.friction_joints
-            slope = s.rev_friction_m[joints, None] * self._reaction_direction(lam) * np.sign(trial)[:, None]
-            k = np.arange(nr)
-            fric_lam[k, 2 * joints] = np.where(sticking, 0.0, -slope[:, 0])
-            fric_lam[k, 2 * joints + 1] = np.where(sticking, 0.0, -slope[:, 1])
-            return np.block([[top, jac.T, -w.T],
-                             [jac, np.zeros((nc, nc + nr))],
-                             [w * sticking[:, None], fric_lam, np.diag(np.where(sticking, creep, 1.0))]])
-
-        q1 = state.q + h * state.v + (0.5 * h * h) * a0
-        lam = state.multipliers_N / beta_p
-        tau = state.friction_torque_Nm[self.friction_joints] / beta_p
-        r, jac, sticking, v1 = residual(q1, lam, tau)
-        factor, factored_set = None, None
-        previous = np.inf
-        for iteration in range(self.max_iterations):
-            if factor is None or not np.array_equal(sticking, factored_set):
-                factor = scipy.linalg.lu_factor(iteration_matrix(q1, v1, lam, tau, jac, sticking),
-                                                check_finite=False)
-                factored_set = sticking
-            dx = scipy.linalg.lu_solve(factor, r, check_finite=False)
-            q1 = q1 - dx[:n]
-            lam = lam - dx[n:n + nc]
-            tau = tau - dx[n + nc:]
-            r, jac, sticking, v1 = residual(q1, lam, tau)
-            change = np.abs(dx[:n]).max()
-            if change <= self.tolerance_m and np.array_equal(sticking, factored_set):
-                break
-            if change > 0.25 * previous:            # slow: rebuild the matrix at this iterate
-                factor = None
-            previous = change
-        else:
-            raise ConvergenceError(f"step at t = {state.time_s:.6f} s did not converge "
-                                   f"in {self.max_iterations} iterations (last change {change:.3e} m)")
-        v1, acc1 = kinematics(q1)
-        a1 = (q1 - q_pred) / (p.beta * h * h)
+        s, p, joints = self.system, self.scheme, self.friction_joints
+        inputs = np.asarray(inputs, float)
+        if len(inputs) != len(s.input_names):
+            raise ValueError(f"expected {len(s.input_names)} input values ({', '.join(s.input_names)}), "
+                             f"got {len(inputs)}")
+        if len(targets) != len(s.driver_names):
+            raise ValueError(f"expected {len(s.driver_names)} driver targets, got {len(targets)}")
+        if not h > 0:
+            raise ValueError(f"the step must be positive (got {h} s)")
+        q, v, acc, alg, lam, tau, iterations = kernels.generalized_alpha_step(
+            state.q, state.v, state.acceleration, state.algorithmic_acceleration, state.multipliers_N,
+            state.friction_torque_Nm[joints], h, p.alpha_m, p.alpha_f, p.beta, p.gamma, inputs,
+            np.asarray(targets, float), s.mass_diagonal, s.gravity_force, s.rev_a, s.rev_b, s.rev_sa, s.rev_sb,
+            s.pri_a, s.pri_b, s.pri_sa, s.pri_sb, s.pri_normal, s.pri_angle_rad, s.driver_body, s.driver_s,
+            s.driver_dir, s.spring_a, s.spring_b, s.spring_sa, s.spring_sb, s.spring_k, s.spring_c,
+            s.spring_free_m, s.force_body, s.force_s, s.force_dir, s.torque_a, s.torque_b, joints,
+            s.rev_friction_Nm[joints], s.rev_friction_m[joints], self.creep, self.tolerance_m, self.max_iterations)
+        if iterations < 0:
+            raise ConvergenceError(f"step at t = {state.time_s:.6f} s did not converge in "
+                                   f"{self.max_iterations} iterations")
         torque = np.zeros(s.friction_count)
-        torque[self.friction_joints] = tau * beta_p
-        return State(state.time_s + h, q1, v1, acc1, a1, lam * beta_p, torque)
+        torque[joints] = tau
+        return State(state.time_s + h, q, v, acc, alg, lam, torque)
 
 
 def static_equilibrium(system: System, q_guess: np.ndarray, inputs: np.ndarray, targets: np.ndarray = np.zeros(0),

@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pantograph_fmu.multibody import kernels
+
 GRAVITY_M_PER_S2 = 9.80665
 
 
@@ -333,162 +335,76 @@ def point_positions(system: System, q: np.ndarray, bodies: np.ndarray, offsets: 
     return qe[bodies, :2] + arms, arms
 
 
-def point_velocities(system: System, v: np.ndarray, bodies: np.ndarray, arms: np.ndarray) -> np.ndarray:
-    ve = np.concatenate([v, np.zeros(3)]).reshape(-1, 3)
-    return ve[bodies, :2] + ve[bodies, 2:3] * perpendicular(arms)
+def _constraint_terms(system: System, q: np.ndarray, multipliers: np.ndarray, targets: np.ndarray):
+    s = system
+    return kernels.constraint_terms(np.asarray(q, float), np.asarray(multipliers, float), np.asarray(targets, float),
+                                    s.rev_a, s.rev_b, s.rev_sa, s.rev_sb, s.pri_a, s.pri_b, s.pri_sa, s.pri_sb,
+                                    s.pri_normal, s.pri_angle_rad, s.driver_body, s.driver_s, s.driver_dir)
 
 
-def point_jacobian(system: System, bodies: np.ndarray, arms: np.ndarray, directions: np.ndarray) -> np.ndarray:
-    """Rows d(direction_k . r_k)/dq (k, 3 nb): how each point moves along its direction."""
-    n = system.coordinate_count
-    rows = np.zeros((len(bodies), n + 3))
-    k = np.arange(len(bodies))
-    rows[k, 3 * bodies] = directions[:, 0]
-    rows[k, 3 * bodies + 1] = directions[:, 1]
-    rows[k, 3 * bodies + 2] = np.einsum("ij,ij->i", directions, perpendicular(arms))
-    return rows[:, :n]
+def _targets(system: System, targets) -> np.ndarray:
+    targets = np.zeros(0) if targets is None else np.asarray(targets, float)
+    if len(targets) != len(system.driver_names):
+        raise ValueError(f"expected {len(system.driver_names)} driver targets, got {len(targets)}")
+    return targets
 
 
-def constraint_residual(system: System, q: np.ndarray, targets: np.ndarray = np.zeros(0)) -> np.ndarray:
-    """Φ(q): two rows per revolute joint, two per prismatic joint [rad, m], one per driver [m].
-
-    ``targets`` holds the drivers' target coordinates [m].
-    """
-    ra, _ = point_positions(system, q, system.rev_a, system.rev_sa)
-    rb, _ = point_positions(system, q, system.rev_b, system.rev_sb)
-    qe = extended(system, q)
-    pa, _ = point_positions(system, q, system.pri_a, system.pri_sa)
-    pb, _ = point_positions(system, q, system.pri_b, system.pri_sb)
-    normal = rotate(qe[system.pri_a, 2], system.pri_normal)
-    slide = np.einsum("ij,ij->i", normal, pb - pa)
-    turn = qe[system.pri_b, 2] - qe[system.pri_a, 2] - system.pri_angle_rad
-    pd, _ = point_positions(system, q, system.driver_body, system.driver_s)
-    driven = np.einsum("ij,ij->i", pd, system.driver_dir) - targets
-    return np.concatenate([(ra - rb).reshape(-1), np.stack([turn, slide], axis=1).reshape(-1), driven])
+def constraint_residual(system: System, q: np.ndarray, targets: np.ndarray | None = None) -> np.ndarray:
+    """Φ(q): per revolute joint the gap between its two points (x, z) [m]; per prismatic
+    joint the relative rotation [rad] and the offset across the axis [m]; per driver
+    the point's coordinate minus its target [m] (``targets``)."""
+    return _constraint_terms(system, q, np.zeros(system.constraint_count), _targets(system, targets))[0]
 
 
 def constraint_jacobian(system: System, q: np.ndarray) -> np.ndarray:
     """Φ_q(q), (constraint_count, coordinate_count)."""
-    nr, n = len(system.rev_names), system.coordinate_count
-    ex, ez = np.tile([1.0, 0.0], (nr, 1)), np.tile([0.0, 1.0], (nr, 1))
-    _, arm_a = point_positions(system, q, system.rev_a, system.rev_sa)
-    _, arm_b = point_positions(system, q, system.rev_b, system.rev_sb)
-    rev = np.empty((2 * nr, n))
-    rev[0::2] = point_jacobian(system, system.rev_a, arm_a, ex) - point_jacobian(system, system.rev_b, arm_b, ex)
-    rev[1::2] = point_jacobian(system, system.rev_a, arm_a, ez) - point_jacobian(system, system.rev_b, arm_b, ez)
-    npri = len(system.pri_names)
-    pri = np.zeros((2 * npri, n + 3))
-    if npri:
-        qe = extended(system, q)
-        pa, arm_pa = point_positions(system, q, system.pri_a, system.pri_sa)
-        pb, arm_pb = point_positions(system, q, system.pri_b, system.pri_sb)
-        normal = rotate(qe[system.pri_a, 2], system.pri_normal)
-        k = np.arange(npri)
-        pri[2 * k, 3 * system.pri_b + 2] += 1.0
-        pri[2 * k, 3 * system.pri_a + 2] -= 1.0
-        pri[2 * k + 1, :n] = (point_jacobian(system, system.pri_b, arm_pb, normal)
-                              - point_jacobian(system, system.pri_a, arm_pa, normal))
-        # the normal turns with body a
-        pri[2 * k + 1, 3 * system.pri_a + 2] += np.einsum("ij,ij->i", perpendicular(normal), pb - pa)
-    _, arm_d = point_positions(system, q, system.driver_body, system.driver_s)
-    drv = point_jacobian(system, system.driver_body, arm_d, system.driver_dir)
-    return np.concatenate([rev, pri[:, :n], drv])
+    targets = np.zeros(len(system.driver_names))
+    return _constraint_terms(system, q, np.zeros(system.constraint_count), targets)[1]
 
 
 def constraint_hessian_diagonal(system: System, q: np.ndarray, multipliers: np.ndarray) -> np.ndarray:
-    """The angle–angle terms of d(Φ_qᵀ λ)/dq of the revolute joints and drivers (a diagonal, (3 nb,)).
+    """The angle–angle terms of d(Φ_qᵀ λ)/dq of the revolute joints and drivers (a diagonal).
 
-    The prismatic joints' second derivatives are left out: the Newton iteration
-    converges to the same solution without them (they only change its rate).
+    The prismatic joints' second derivatives are left out: Newton iterations
+    converge to the same solution without them (they only change the rate).
     """
-    n = system.coordinate_count
-    lam = multipliers[:2 * len(system.rev_names)].reshape(-1, 2)
-    _, arm_a = point_positions(system, q, system.rev_a, system.rev_sa)
-    _, arm_b = point_positions(system, q, system.rev_b, system.rev_sb)
-    out = np.zeros(n + 3)
-    np.add.at(out, 3 * system.rev_a + 2, -np.einsum("ij,ij->i", lam, arm_a))
-    np.add.at(out, 3 * system.rev_b + 2, np.einsum("ij,ij->i", lam, arm_b))
-    nd = len(system.driver_names)
-    if nd:
-        _, arm_d = point_positions(system, q, system.driver_body, system.driver_s)
-        np.add.at(out, 3 * system.driver_body + 2,
-                  -multipliers[len(multipliers) - nd:] * np.einsum("ij,ij->i", system.driver_dir, arm_d))
-    return out[:n]
+    targets = np.zeros(len(system.driver_names))
+    return _constraint_terms(system, q, multipliers, targets)[2]
+
+
+def _force_terms(system: System, q, v, inputs):
+    s = system
+    if len(inputs) != len(s.input_names):
+        raise ValueError(f"expected {len(s.input_names)} input values ({', '.join(s.input_names)}), "
+                         f"got {len(inputs)}")
+    return kernels.force_terms(np.asarray(q, float), np.asarray(v, float), np.asarray(inputs, float),
+                               s.gravity_force, s.spring_a, s.spring_b, s.spring_sa, s.spring_sb, s.spring_k,
+                               s.spring_c, s.spring_free_m, s.force_body, s.force_s, s.force_dir, s.torque_a,
+                               s.torque_b)
+
+
+def applied_force(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """Generalized applied force: gravity, the spring-dampers (tension
+    k (length − free length) + c d(length)/dt along their line) and the inputs."""
+    return _force_terms(system, q, v, inputs)[0]
+
+
+def force_tangents(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray):
+    """(K_t, C_t) = (−∂f/∂q, −∂f/∂q̇) of the spring-dampers.
+
+    The spring's stiffness along its line and its geometric stiffness (tension over
+    length across it) are included; the dampers' geometric terms and the point
+    forces' load stiffness are left out, which changes the Newton rate, not the solution.
+    """
+    _, k_t, c_t = _force_terms(system, q, v, inputs)
+    return k_t, c_t
 
 
 def joint_rate_jacobian(system: System) -> np.ndarray:
-    """W with (relative angular velocities of the revolute joints) = W v; constant in absolute coordinates."""
+    """W with (relative angular velocities θ̇_b − θ̇_a of the revolute joints) = W q̇; constant."""
     nr, n = len(system.rev_names), system.coordinate_count
     w = np.zeros((nr, n + 3))
     k = np.arange(nr)
     w[k, 3 * system.rev_b + 2] += 1.0
     w[k, 3 * system.rev_a + 2] -= 1.0
     return w[:, :n]
-
-
-def spring_state(system: System, q: np.ndarray, v: np.ndarray):
-    """Per spring: unit vector a→b (k, 2), length [m], rate of length [m/s], arms at a and b."""
-    pa, arm_a = point_positions(system, q, system.spring_a, system.spring_sa)
-    pb, arm_b = point_positions(system, q, system.spring_b, system.spring_sb)
-    d = pb - pa
-    length = np.sqrt(np.einsum("ij,ij->i", d, d))
-    e = d / length[:, None]
-    rate = np.einsum("ij,ij->i", e, point_velocities(system, v, system.spring_b, arm_b)
-                     - point_velocities(system, v, system.spring_a, arm_a))
-    return e, length, rate, arm_a, arm_b
-
-
-def spring_tension_N(system: System, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Tension of each spring-damper [N]."""
-    _, length, rate, _, _ = spring_state(system, q, v)
-    return system.spring_k * (length - system.spring_free_m) + system.spring_c * rate
-
-
-def applied_force(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-    """Generalized applied force: gravity, spring-dampers and the inputs."""
-    n = system.coordinate_count
-    if len(inputs) != len(system.input_names):
-        raise ValueError(f"expected {len(system.input_names)} input values "
-                         f"({', '.join(system.input_names)}), got {len(inputs)}")
-    f = system.gravity_force.copy()
-    if len(system.spring_names):
-        e, length, rate, arm_a, arm_b = spring_state(system, q, v)
-        tension = system.spring_k * (length - system.spring_free_m) + system.spring_c * rate
-        f += tension @ (point_jacobian(system, system.spring_a, arm_a, e)
-                        - point_jacobian(system, system.spring_b, arm_b, e))
-    nf = len(system.force_body)
-    if nf:
-        _, arms = point_positions(system, q, system.force_body, system.force_s)
-        f += inputs[:nf] @ point_jacobian(system, system.force_body, arms, system.force_dir)
-    if len(system.torque_b):
-        ft = np.zeros(n + 3)
-        np.add.at(ft, 3 * system.torque_b + 2, inputs[nf:])
-        np.add.at(ft, 3 * system.torque_a + 2, -inputs[nf:])
-        f += ft[:n]
-    return f
-
-
-def force_tangents(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray):
-    """(K_t, C_t) = (−∂f/∂q, −∂f/∂v) of the spring-dampers and point forces.
-
-    The spring's geometric stiffness and its stiffness along the line are exact;
-    the damper's geometric terms and the point forces' load stiffness (a moment arm
-    that turns) are left out, which changes the Newton rate but not the solution.
-    """
-    n = system.coordinate_count
-    k_t = np.zeros((n, n))
-    c_t = np.zeros((n, n))
-    if len(system.spring_names):
-        e, length, rate, arm_a, arm_b = spring_state(system, q, v)
-        tension = system.spring_k * (length - system.spring_free_m) + system.spring_c * rate
-        ga = np.stack([point_jacobian(system, system.spring_a, arm_a, np.tile(u, (len(e), 1)))
-                       for u in ([1.0, 0.0], [0.0, 1.0])], axis=1)
-        gb = np.stack([point_jacobian(system, system.spring_b, arm_b, np.tile(u, (len(e), 1)))
-                       for u in ([1.0, 0.0], [0.0, 1.0])], axis=1)
-        g = gb - ga                                                   # (k, 2, n): d(pb - pa)/dq
-        along = np.einsum("ki,kin->kn", e, g)                         # d(length)/dq
-        across = g - e[:, :, None] * along[:, None, :]
-        k_t += np.einsum("k,kn,km->nm", system.spring_k, along, along)
-        k_t += np.einsum("k,kin,kim->nm", tension / length, across, across)
-        c_t += np.einsum("k,kn,km->nm", system.spring_c, along, along)
-    return k_t, c_t

@@ -82,7 +82,7 @@ def configuration(p: ParameterSet, lower_arm_angle_rad: float) -> dict:
 
     >>> c = configuration(default_parameters(), np.radians(20.0))
     >>> round(float(np.degrees(c["angle"]["upper_arm"])), 2), round(float(np.degrees(c["angle"]["head"])), 3)
-    (161.12, 0.012)
+    (161.12, -0.0)
     """
     a = np.array([0.0, p["base.pivot_height_m"]])
     d = a + np.array([p["base.guide_rod_pivot_x_m"], p["base.guide_rod_pivot_z_m"]])

@@ -1,0 +1,328 @@
+"""Compiled kernels of the planar multibody model: constraints, forces and one generalized-α step.
+
+Every quantity is computed here once, with loops over joints and elements (numba):
+the vectorised numpy versions cost about 1 ms per evaluation for the pantograph's
+18 coordinates, dominated by call overhead, and a step needs several. The
+wrappers in ``model`` and ``integrator`` document the mathematics; these are the
+same formulas in compiled form. Body index ``nb`` (one past the last body) is
+the ground, fixed at (0, 0, 0).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def _pose(q, nb, body):
+    if body == nb:
+        return 0.0, 0.0, 0.0
+    return q[3 * body], q[3 * body + 1], q[3 * body + 2]
+
+
+@njit(cache=True, inline="always")
+def _arm(theta, sx, sz):
+    c, s = np.cos(theta), np.sin(theta)
+    return c * sx - s * sz, s * sx + c * sz
+
+
+@njit(cache=True, boundscheck=False)
+def constraint_terms(q, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal,
+                     pri_angle, drv_body, drv_s, drv_dir):
+    """(Φ, Φ_q, the angle–angle diagonal of d(Φ_qᵀλ)/dq) at q (prismatic second derivatives left out)."""
+    n = q.shape[0]
+    nb = n // 3
+    nr, npri, nd = rev_a.shape[0], pri_a.shape[0], drv_body.shape[0]
+    m = 2 * nr + 2 * npri + nd
+    phi = np.zeros(m)
+    jac = np.zeros((m, n))
+    hdiag = np.zeros(n)
+    for k in range(nr):
+        a, b = rev_a[k], rev_b[k]
+        xa, za, ta = _pose(q, nb, a)
+        xb, zb, tb = _pose(q, nb, b)
+        ax, az = _arm(ta, rev_sa[k, 0], rev_sa[k, 1])
+        bx, bz = _arm(tb, rev_sb[k, 0], rev_sb[k, 1])
+        phi[2 * k] = xa + ax - xb - bx
+        phi[2 * k + 1] = za + az - zb - bz
+        lx, lz = lam[2 * k], lam[2 * k + 1]
+        if a < nb:
+            jac[2 * k, 3 * a] = 1.0
+            jac[2 * k + 1, 3 * a + 1] = 1.0
+            jac[2 * k, 3 * a + 2] = -az
+            jac[2 * k + 1, 3 * a + 2] = ax
+            hdiag[3 * a + 2] -= lx * ax + lz * az
+        if b < nb:
+            jac[2 * k, 3 * b] = -1.0
+            jac[2 * k + 1, 3 * b + 1] = -1.0
+            jac[2 * k, 3 * b + 2] = bz
+            jac[2 * k + 1, 3 * b + 2] = -bx
+            hdiag[3 * b + 2] += lx * bx + lz * bz
+    for k in range(npri):
+        r = 2 * nr + 2 * k
+        a, b = pri_a[k], pri_b[k]
+        xa, za, ta = _pose(q, nb, a)
+        xb, zb, tb = _pose(q, nb, b)
+        ax, az = _arm(ta, pri_sa[k, 0], pri_sa[k, 1])
+        bx, bz = _arm(tb, pri_sb[k, 0], pri_sb[k, 1])
+        nx, nz = _arm(ta, pri_normal[k, 0], pri_normal[k, 1])
+        dx, dz = xb + bx - xa - ax, zb + bz - za - az
+        phi[r] = tb - ta - pri_angle[k]
+        phi[r + 1] = nx * dx + nz * dz
+        if b < nb:
+            jac[r, 3 * b + 2] = 1.0
+            jac[r + 1, 3 * b] = nx
+            jac[r + 1, 3 * b + 1] = nz
+            jac[r + 1, 3 * b + 2] = -nx * bz + nz * bx
+        if a < nb:
+            jac[r, 3 * a + 2] = -1.0
+            jac[r + 1, 3 * a] = -nx
+            jac[r + 1, 3 * a + 1] = -nz
+            # the arm moves with body a, and so does the normal
+            jac[r + 1, 3 * a + 2] = nx * az - nz * ax - nz * dx + nx * dz
+    for k in range(nd):
+        r = 2 * nr + 2 * npri + k
+        b = drv_body[k]
+        xb, zb, tb = _pose(q, nb, b)
+        bx, bz = _arm(tb, drv_s[k, 0], drv_s[k, 1])
+        ex, ez = drv_dir[k, 0], drv_dir[k, 1]
+        phi[r] = ex * (xb + bx) + ez * (zb + bz) - targets[k]
+        jac[r, 3 * b] = ex
+        jac[r, 3 * b + 1] = ez
+        jac[r, 3 * b + 2] = -ex * bz + ez * bx
+        hdiag[3 * b + 2] -= lam[r] * (ex * bx + ez * bz)
+    return phi, jac, hdiag
+
+
+@njit(cache=True, boundscheck=False)
+def force_terms(q, v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c, spring_free,
+                force_body, force_s, force_dir, torque_a, torque_b):
+    """(f, K_t, C_t): applied generalized force and its tangents −∂f/∂q, −∂f/∂q̇ (springs only:
+    the dampers' geometric terms and the point forces' load stiffness are left out)."""
+    n = q.shape[0]
+    nb = n // 3
+    f = gravity.copy()
+    kt = np.zeros((n, n))
+    ct = np.zeros((n, n))
+    g = np.zeros((2, 6))
+    cols = np.zeros(6, np.int64)
+    for k in range(spring_a.shape[0]):
+        a, b = spring_a[k], spring_b[k]
+        xa, za, ta = _pose(q, nb, a)
+        xb, zb, tb = _pose(q, nb, b)
+        ax, az = _arm(ta, spring_sa[k, 0], spring_sa[k, 1])
+        bx, bz = _arm(tb, spring_sb[k, 0], spring_sb[k, 1])
+        dx, dz = xb + bx - xa - ax, zb + bz - za - az
+        length = np.sqrt(dx * dx + dz * dz)
+        ex, ez = dx / length, dz / length
+        vax, vaz, wa = _pose(v, nb, a)
+        vbx, vbz, wb = _pose(v, nb, b)
+        rate = ex * (vbx - wb * bz - vax + wa * az) + ez * (vbz + wb * bx - vaz - wa * ax)
+        tension = spring_k[k] * (length - spring_free[k]) + spring_c[k] * rate
+        # G = d(pb - pa)/d(q_a, q_b), 2 x 6
+        g[:, :] = 0.0
+        g[0, 0], g[1, 1], g[0, 2], g[1, 2] = -1.0, -1.0, az, -ax
+        g[0, 3], g[1, 4], g[0, 5], g[1, 5] = 1.0, 1.0, -bz, bx
+        for i in range(3):
+            cols[i] = 3 * a + i if a < nb else -1
+            cols[3 + i] = 3 * b + i if b < nb else -1
+        along = np.empty(6)
+        for i in range(6):
+            along[i] = ex * g[0, i] + ez * g[1, i]
+        for i in range(6):
+            if cols[i] < 0:
+                continue
+            f[cols[i]] -= tension * along[i]
+            for j in range(6):
+                if cols[j] < 0:
+                    continue
+                across = ((g[0, i] - ex * along[i]) * (g[0, j] - ex * along[j])
+                          + (g[1, i] - ez * along[i]) * (g[1, j] - ez * along[j]))
+                kt[cols[i], cols[j]] += spring_k[k] * along[i] * along[j] + tension / length * across
+                ct[cols[i], cols[j]] += spring_c[k] * along[i] * along[j]
+    nf = force_body.shape[0]
+    for k in range(nf):
+        b = force_body[k]
+        _, _, tb = _pose(q, nb, b)
+        bx, bz = _arm(tb, force_s[k, 0], force_s[k, 1])
+        ex, ez = force_dir[k, 0], force_dir[k, 1]
+        f[3 * b] += inputs[k] * ex
+        f[3 * b + 1] += inputs[k] * ez
+        f[3 * b + 2] += inputs[k] * (-ex * bz + ez * bx)
+    for k in range(torque_b.shape[0]):
+        if torque_b[k] < nb:
+            f[3 * torque_b[k] + 2] += inputs[nf + k]
+        if torque_a[k] < nb:
+            f[3 * torque_a[k] + 2] -= inputs[nf + k]
+    return f, kt, ct
+
+
+@njit(cache=True, boundscheck=False)
+def lu_factor(a):
+    """In-place LU decomposition with partial pivoting; returns the row permutation."""
+    n = a.shape[0]
+    perm = np.arange(n)
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > abs(a[p, k]):
+                p = i
+        if a[p, k] == 0.0:
+            raise ZeroDivisionError("singular iteration matrix")
+        if p != k:
+            for j in range(n):
+                a[k, j], a[p, j] = a[p, j], a[k, j]
+            perm[k], perm[p] = perm[p], perm[k]
+        pivot = a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] /= pivot
+            factor = a[i, k]
+            if factor != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= factor * a[k, j]
+    return perm
+
+
+@njit(cache=True, boundscheck=False)
+def lu_solve(lu, perm, b):
+    n = b.shape[0]
+    x = np.empty(n)
+    for i in range(n):
+        x[i] = b[perm[i]]
+    for i in range(n):
+        for j in range(i):
+            x[i] -= lu[i, j] * x[j]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            x[i] -= lu[i, j] * x[j]
+        x[i] /= lu[i, i]
+    return x
+
+
+@njit(cache=True, boundscheck=False)
+def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, beta, gamma, inputs, targets,
+                           mass, gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal,
+                           pri_angle, drv_body, drv_s, drv_dir, spring_a, spring_b, spring_sa, spring_sb, spring_k,
+                           spring_c, spring_free, force_body, force_s, force_dir, torque_a, torque_b,
+                           friction_joints, friction_Nm, friction_m, creep, tolerance, max_iterations):
+    """One index-3 generalized-α step with joint friction (see ``integrator`` for the equations).
+
+    ``lam0`` are the reactions [N], ``tau0`` the friction torques of ``friction_joints``
+    [N·m]. Returns (q, v, q̈, a, λ, τ, iterations); iterations < 0 if it failed.
+    """
+    n = q0.shape[0]
+    nb = n // 3
+    nr = friction_joints.shape[0]
+    m = 2 * rev_a.shape[0] + 2 * pri_a.shape[0] + drv_body.shape[0]
+    size = n + m + nr
+    beta_p = (1 - alpha_m) / ((1 - alpha_f) * beta * h * h)
+    gamma_p = gamma / (beta * h)
+    creep_s = creep * beta_p / gamma_p
+    q_pred = q0 + h * v0 + (h * h * (0.5 - beta)) * alg0
+    v_pred = v0 + (h * (1 - gamma)) * alg0
+    acc_known = (alpha_m * alg0 - alpha_f * acc0) / (1 - alpha_f)
+    # rows of W: relative angular velocity of each friction joint
+    w_b = np.full(nr, -1, np.int64)
+    w_a = np.full(nr, -1, np.int64)
+    for k in range(nr):
+        j = friction_joints[k]
+        if rev_b[j] < nb:
+            w_b[k] = 3 * rev_b[j] + 2
+        if rev_a[j] < nb:
+            w_a[k] = 3 * rev_a[j] + 2
+    q1 = q0 + h * v0 + (0.5 * h * h) * alg0
+    lam = lam0 / beta_p
+    tau = tau0 / beta_p
+    r = np.empty(size)
+    sticking = np.zeros(nr, np.bool_)
+    factored = np.zeros(nr, np.bool_)
+    lu = np.empty((size, size))
+    perm = np.arange(size)
+    have_factor = False
+    previous = np.inf
+    change = np.inf
+    iterations = -1
+    for iteration in range(max_iterations + 1):
+        # residual at the current iterate
+        a1 = (q1 - q_pred) / (beta * h * h)
+        v1 = v_pred + (gamma * h) * a1
+        acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
+        phi, jac, hdiag = constraint_terms(q1, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa,
+                                           pri_sb, pri_normal, pri_angle, drv_body, drv_s, drv_dir)
+        f, kt, ct = force_terms(q1, v1, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k,
+                                spring_c, spring_free, force_body, force_s, force_dir, torque_a, torque_b)
+        for i in range(n):
+            r[i] = mass[i] * acc1[i] / beta_p - f[i] / beta_p
+        for c in range(m):
+            r[n + c] = phi[c]
+            for i in range(n):
+                r[i] += jac[c, i] * lam[c]
+        limit = np.empty(nr)
+        trial = np.empty(nr)
+        for k in range(nr):
+            j = friction_joints[k]
+            omega = 0.0
+            if w_b[k] >= 0:
+                omega += v1[w_b[k]]
+                r[w_b[k]] -= tau[k]
+            if w_a[k] >= 0:
+                omega -= v1[w_a[k]]
+                r[w_a[k]] += tau[k]
+            limit[k] = friction_Nm[k] / beta_p + friction_m[k] * np.sqrt(lam[2 * j] ** 2 + lam[2 * j + 1] ** 2)
+            trial[k] = tau[k] - omega / gamma_p - creep_s * tau[k]
+            sticking[k] = abs(trial[k]) <= limit[k]
+            r[n + m + k] = tau[k] - min(max(trial[k], -limit[k]), limit[k])
+        if iteration > 0 and change <= tolerance and np.array_equal(sticking, factored):
+            iterations = iteration
+            break
+        if iteration == max_iterations:
+            break
+        if not have_factor or not np.array_equal(sticking, factored):
+            lu[:, :] = 0.0
+            for i in range(n):
+                lu[i, i] = mass[i] + hdiag[i]
+                for j in range(n):
+                    lu[i, j] += (kt[i, j] + gamma_p * ct[i, j]) / beta_p
+            for c in range(m):
+                for i in range(n):
+                    lu[i, n + c] = jac[c, i]
+                    lu[n + c, i] = jac[c, i]
+            for k in range(nr):
+                row, col = n + m + k, n + m + k
+                j = friction_joints[k]
+                if w_b[k] >= 0:
+                    lu[w_b[k], col] = -1.0
+                if w_a[k] >= 0:
+                    lu[w_a[k], col] = 1.0
+                if sticking[k]:
+                    if w_b[k] >= 0:
+                        lu[row, w_b[k]] = 1.0
+                    if w_a[k] >= 0:
+                        lu[row, w_a[k]] = -1.0
+                    lu[row, col] = creep_s
+                else:
+                    lu[row, col] = 1.0
+                    norm = np.sqrt(lam[2 * j] ** 2 + lam[2 * j + 1] ** 2)
+                    if norm > 0.0:
+                        sign = 1.0 if trial[k] > 0 else -1.0
+                        lu[row, n + 2 * j] = -sign * friction_m[k] * lam[2 * j] / norm
+                        lu[row, n + 2 * j + 1] = -sign * friction_m[k] * lam[2 * j + 1] / norm
+            perm = lu_factor(lu)
+            factored[:] = sticking
+            have_factor = True
+        dx = lu_solve(lu, perm, r)
+        change = 0.0
+        for i in range(n):
+            q1[i] -= dx[i]
+            change = max(change, abs(dx[i]))
+        for c in range(m):
+            lam[c] -= dx[n + c]
+        for k in range(nr):
+            tau[k] -= dx[n + m + k]
+        if change > 0.25 * previous:       # slow: rebuild the matrix at the next iterate
+            have_factor = False
+        previous = change
+    a1 = (q1 - q_pred) / (beta * h * h)
+    v1 = v_pred + (gamma * h) * a1
+    acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
+    return q1, v1, acc1, a1, lam * beta_p, tau * beta_p, iterations
