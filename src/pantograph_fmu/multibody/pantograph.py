@@ -120,24 +120,34 @@ def configuration(p: ParameterSet, lower_arm_angle_rad: float) -> dict:
 
 
 def lower_arm_angle_for_height(p: ParameterSet, working_height_m: float) -> float:
-    """The lower-arm angle [rad] at which the contact strip is ``working_height_m`` above the base."""
-    angles = np.radians(np.arange(0.5, 80.0, 0.5))
-    heights = []
-    for phi in angles:
+    """The lower-arm angle [rad] at which the contact strip is ``working_height_m`` above the base.
+
+    The linkage is followed from a lower-arm angle of 0.5° upwards while it closes
+    and the head rises (beyond, the four-bars pass dead points); the height must
+    lie on that stretch.
+    """
+    angles, heights = [], []
+    for phi in np.radians(np.arange(0.5, 80.0, 0.5)):
         try:
-            heights.append(configuration(p, phi)["points"]["contact"][1])
-        except ValueError:
-            heights.append(np.nan)
-    heights = np.array(heights)
-    above = np.nonzero((heights[:-1] - working_height_m) * (heights[1:] - working_height_m) <= 0)[0]
-    if not len(above):
+            height = configuration(p, phi)["points"]["contact"][1]
+        except ValueError as err:
+            if not heights:
+                raise ValueError(f"working height {working_height_m} m cannot be reached: {err}") from None
+            break
+        if heights and height <= heights[-1]:
+            break
+        angles.append(phi)
+        heights.append(height)
+    if not heights[0] <= working_height_m <= heights[-1]:
         raise ValueError(
             f"working height {working_height_m} m cannot be reached: the linkage reaches "
-            f"{np.nanmin(heights):.3f}-{np.nanmax(heights):.3f} m (check lower_arm.length_m, upper_arm.length_m, "
+            f"{heights[0]:.3f}-{heights[-1]:.3f} m (check lower_arm.length_m, upper_arm.length_m, "
             f"base.pivot_height_m and the guide rods)")
-    i = above[0]
+    i = int(np.searchsorted(heights, working_height_m))
+    if heights[i] == working_height_m:
+        return float(angles[i])
     return brentq(lambda phi: configuration(p, phi)["points"]["contact"][1] - working_height_m,
-                  angles[i], angles[i + 1], xtol=1e-15)
+                  angles[i - 1], angles[i], xtol=1e-15)
 
 
 def describe(p: ParameterSet, lower_arm_angle_rad: float, held_by_wire: bool = False):
@@ -245,3 +255,45 @@ def working_height_m(pantograph: Pantograph, q: np.ndarray) -> float:
 def head_pitch_rad(pantograph: Pantograph, q: np.ndarray) -> float:
     """Pitch angle of the head (0 when level) [rad]."""
     return float(q[3 * pantograph.system.body("head") + 2])
+
+
+def joint_angles_rad(p: ParameterSet, lower_arm_angle_rad: float) -> np.ndarray:
+    """Relative angle θ_b − θ_a of each revolute joint (order of ``JOINTS``) in the closed-form configuration."""
+    angle = configuration(p, lower_arm_angle_rad)["angle"]
+    return np.array([angle[b] - (0.0 if a is None else angle[a]) for a, b in JOINTS.values()])
+
+
+def joint_rates_per_m(p: ParameterSet, working_height_m: float) -> np.ndarray:
+    """d(joint angle)/d(working height) [rad/m] of each revolute joint, head suspension frozen."""
+    phi = lower_arm_angle_for_height(p, working_height_m)
+    eps = 1e-6
+    d_angles = (joint_angles_rad(p, phi + eps) - joint_angles_rad(p, phi - eps)) / (2 * eps)
+    d_height = (configuration(p, phi + eps)["points"]["contact"][1]
+                - configuration(p, phi - eps)["points"]["contact"][1]) / (2 * eps)
+    return d_angles / d_height
+
+
+def static_characteristic(pantograph: Pantograph, heights_m) -> tuple[np.ndarray, np.ndarray]:
+    """Frictionless static contact force [N] at each working height, and the friction half-width [N].
+
+    The force is the multiplier of a rigid wire holding the contact strip (static
+    equilibrium, solved from height to height). By virtual work, joint friction
+    shifts it by ± Σ τ_max,k |dψ_k/dW| (raising: lower; lowering: higher), with the
+    joints' friction limits at the static reactions; the half-width is that sum (0
+    with friction off).
+
+    >>> force, half_width = static_characteristic(build(default_parameters()), [1.7])
+    >>> round(float(force[0]), 6)
+    110.0
+    """
+    from pantograph_fmu.multibody.integrator import static_equilibrium     # the integrator builds on this module
+    held, p = pantograph.held_system, pantograph.parameters
+    q = held.reference_q
+    forces, half_widths = [], []
+    for height in heights_m:
+        q, lam = static_equilibrium(held, q, pantograph.inputs(0.0), np.array([height]))
+        forces.append(lam[-1])
+        reaction = np.hypot(lam[0:2 * len(JOINTS):2], lam[1:2 * len(JOINTS):2])
+        limit = held.rev_friction_Nm + held.rev_friction_m * reaction
+        half_widths.append(float(limit @ np.abs(joint_rates_per_m(p, height))) if pantograph.friction else 0.0)
+    return np.array(forces), np.array(half_widths)
