@@ -45,8 +45,17 @@ def test_static_force_is_the_virtual_work_balance_of_drive_and_weights(pantograp
     weights = {name: p[f"{name}.mass_kg"] * GRAVITY_M_PER_S2 for name in up["centre"]}
     lift = sum(w * (up["centre"][k][1] - down["centre"][k][1]) for k, w in weights.items()) / (2 * eps)
     d_height = (up["points"]["contact"][1] - down["points"]["contact"][1]) / (2 * eps)
+    nominal = lower_arm_angle_for_height(p, p["drive.nominal_working_height_m"])
+    torque = pantograph.drive_torque_Nm - pantograph.drive_slope_Nm_per_rad * (phi - nominal)
     # δW = T δφ − Σ m g δz − F δW_contact = 0 with the head suspension frozen
-    assert lam[-1] == pytest.approx((pantograph.drive_torque_Nm - lift) / d_height, rel=2e-4)
+    assert lam[-1] == pytest.approx((torque - lift) / d_height, rel=2e-4)
+
+
+def test_static_force_falls_with_the_quasi_static_stiffness_at_the_nominal_height(pantograph):
+    p = pantograph.parameters
+    nominal = p["drive.nominal_working_height_m"]
+    force, _ = static_characteristic(pantograph, [nominal - 0.01, nominal + 0.01])
+    assert (force[1] - force[0]) / 0.02 == pytest.approx(-p["drive.quasi_static_stiffness_N_per_m"], rel=0.01)
 
 
 def test_head_stays_level_and_moves_near_vertically_over_the_working_range(pantograph):

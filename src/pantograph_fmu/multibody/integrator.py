@@ -223,7 +223,8 @@ class Stepper:
             np.asarray(targets, float), s.mass_diagonal, s.gravity_force, s.rev_a, s.rev_b, s.rev_sa, s.rev_sb,
             s.pri_a, s.pri_b, s.pri_sa, s.pri_sb, s.pri_normal, s.pri_angle_rad, s.driver_body, s.driver_s,
             s.driver_dir, s.spring_a, s.spring_b, s.spring_sa, s.spring_sb, s.spring_k, s.spring_c,
-            s.spring_free_m, s.force_body, s.force_s, s.force_dir, s.torque_a, s.torque_b, joints,
+            s.spring_free_m, s.torsion_a, s.torsion_b, s.torsion_k, s.torsion_c, s.torsion_free_rad,
+            s.force_body, s.force_s, s.force_dir, s.torque_a, s.torque_b, joints,
             s.rev_friction_Nm[joints], s.rev_friction_m[joints], self.creep, self.tolerance_m, self.max_iterations)
         if iterations < 0:
             raise ConvergenceError(f"step at t = {state.time_s:.6f} s did not converge in "

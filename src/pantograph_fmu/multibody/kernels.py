@@ -96,7 +96,8 @@ def constraint_terms(q, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b
 
 @njit(cache=True, boundscheck=False)
 def force_terms(q, v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c, spring_free,
-                force_body, force_s, force_dir, torque_a, torque_b):
+                torsion_a, torsion_b, torsion_k, torsion_c, torsion_free, force_body, force_s, force_dir, torque_a,
+                torque_b):
     """(f, K_t, C_t): applied generalized force and its tangents −∂f/∂q, −∂f/∂q̇ (springs only:
     the dampers' geometric terms and the point forces' load stiffness are left out)."""
     n = q.shape[0]
@@ -140,6 +141,21 @@ def force_terms(q, v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb,
                           + (g[1, i] - ez * along[i]) * (g[1, j] - ez * along[j]))
                 kt[cols[i], cols[j]] += spring_k[k] * along[i] * along[j] + tension / length * across
                 ct[cols[i], cols[j]] += spring_c[k] * along[i] * along[j]
+    for k in range(torsion_a.shape[0]):
+        a, b = torsion_a[k], torsion_b[k]
+        _, _, ta = _pose(q, nb, a)
+        _, _, tb = _pose(q, nb, b)
+        _, _, wa = _pose(v, nb, a)
+        _, _, wb = _pose(v, nb, b)
+        torque = -torsion_k[k] * (tb - ta - torsion_free[k]) - torsion_c[k] * (wb - wa)
+        for i, sign in ((3 * b + 2, 1.0), (3 * a + 2, -1.0)):
+            if i >= n:
+                continue
+            f[i] += sign * torque
+            for j, other in ((3 * b + 2, 1.0), (3 * a + 2, -1.0)):
+                if j < n:
+                    kt[i, j] += sign * other * torsion_k[k]
+                    ct[i, j] += sign * other * torsion_c[k]
     nf = force_body.shape[0]
     for k in range(nf):
         b = force_body[k]
@@ -203,8 +219,8 @@ def lu_solve(lu, perm, b):
 def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, beta, gamma, inputs, targets,
                            mass, gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal,
                            pri_angle, drv_body, drv_s, drv_dir, spring_a, spring_b, spring_sa, spring_sb, spring_k,
-                           spring_c, spring_free, force_body, force_s, force_dir, torque_a, torque_b,
-                           friction_joints, friction_Nm, friction_m, creep, tolerance, max_iterations):
+                           spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
+                           force_body, force_s, force_dir, torque_a, torque_b, friction_joints, friction_Nm, friction_m, creep, tolerance, max_iterations):
     """One index-3 generalized-α step with joint friction (see ``integrator`` for the equations).
 
     ``lam0`` are the reactions [N], ``tau0`` the friction torques of ``friction_joints``
@@ -250,7 +266,8 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
         phi, jac, hdiag = constraint_terms(q1, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa,
                                            pri_sb, pri_normal, pri_angle, drv_body, drv_s, drv_dir)
         f, kt, ct = force_terms(q1, v1, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k,
-                                spring_c, spring_free, force_body, force_s, force_dir, torque_a, torque_b)
+                                spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
+                                force_body, force_s, force_dir, torque_a, torque_b)
         for i in range(n):
             r[i] = mass[i] * acc1[i] / beta_p - f[i] / beta_p
         for c in range(m):

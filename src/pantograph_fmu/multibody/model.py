@@ -93,6 +93,19 @@ class SpringDamper:
 
 
 @dataclass(frozen=True)
+class TorsionSpring:
+    """A torque ``−stiffness (ψ − free_angle) − damping ψ̇`` on ``body_b`` (reaction on ``body_a``),
+    ψ = θ_b − θ_a the relative angle (a rotational spring-damper, or a drive's torque slope)."""
+
+    name: str
+    body_a: str | None
+    body_b: str
+    stiffness_Nm_per_rad: float
+    free_angle_rad: float
+    damping_Nms_per_rad: float = 0.0
+
+
+@dataclass(frozen=True)
 class PointForce:
     """An input: a force of the given value along the global ``direction`` at a point of ``body``."""
 
@@ -164,6 +177,13 @@ class System:
     spring_k: np.ndarray
     spring_c: np.ndarray
     spring_free_m: np.ndarray
+    # torsion springs
+    torsion_names: tuple[str, ...]
+    torsion_a: np.ndarray
+    torsion_b: np.ndarray
+    torsion_k: np.ndarray
+    torsion_c: np.ndarray
+    torsion_free_rad: np.ndarray
     # inputs: point forces then torques, in the order given
     input_names: tuple[str, ...]
     force_body: np.ndarray
@@ -231,6 +251,7 @@ def _check_non_negative(owner: str, name: str, value: float) -> None:
 def compile_system(bodies, joints, springs=(), inputs=()) -> System:
     """Check a description and turn it into a :class:`System`.
 
+    ``springs`` holds :class:`SpringDamper` and :class:`TorsionSpring`.
     ``joints`` holds :class:`RevoluteJoint`, :class:`PrismaticJoint` and
     :class:`PointDriver`; ``inputs``
     holds :class:`PointForce` and :class:`Torque` (their values are given per step).
@@ -274,6 +295,12 @@ def compile_system(bodies, joints, springs=(), inputs=()) -> System:
         if not np.linalg.norm(axis) > 0:
             raise ValueError(f"joint '{j.name}': axis must not be zero")
         normals.append(offset(i, ref_all[3 * i:3 * i + 2] + perpendicular(axis[None, :] / np.linalg.norm(axis))[0]))
+    torsions = [s for s in springs if isinstance(s, TorsionSpring)]
+    springs = [s for s in springs if isinstance(s, SpringDamper)]
+    for s in torsions:
+        _check_non_negative(f"torsion spring '{s.name}'", "damping_Nms_per_rad", s.damping_Nms_per_rad)
+        if not np.isfinite(s.stiffness_Nm_per_rad):
+            raise ValueError(f"torsion spring '{s.name}': stiffness_Nm_per_rad must be finite")
     sa = np.array([index(f"spring '{s.name}'", s.body_a) for s in springs], dtype=int)
     sb = np.array([index(f"spring '{s.name}'", s.body_b) for s in springs], dtype=int)
     free = []
@@ -316,6 +343,12 @@ def compile_system(bodies, joints, springs=(), inputs=()) -> System:
         spring_k=np.array([s.stiffness_N_per_m for s in springs], dtype=float),
         spring_c=np.array([s.damping_Ns_per_m for s in springs], dtype=float),
         spring_free_m=np.array(free, dtype=float),
+        torsion_names=tuple(s.name for s in torsions),
+        torsion_a=np.array([index(f"torsion spring '{s.name}'", s.body_a) for s in torsions], dtype=int),
+        torsion_b=np.array([index(f"torsion spring '{s.name}'", s.body_b) for s in torsions], dtype=int),
+        torsion_k=np.array([s.stiffness_Nm_per_rad for s in torsions], dtype=float),
+        torsion_c=np.array([s.damping_Nms_per_rad for s in torsions], dtype=float),
+        torsion_free_rad=np.array([s.free_angle_rad for s in torsions], dtype=float),
         input_names=tuple(u.name for u in forces) + tuple(u.name for u in torques),
         force_body=fb, force_s=np.array([offset(i, u.point_m) for u, i in zip(forces, fb)]).reshape(-1, 2),
         force_dir=np.array([np.asarray(u.direction, float) / np.linalg.norm(u.direction) for u in forces]
@@ -379,18 +412,18 @@ def _force_terms(system: System, q, v, inputs):
                          f"got {len(inputs)}")
     return kernels.force_terms(np.asarray(q, float), np.asarray(v, float), np.asarray(inputs, float),
                                s.gravity_force, s.spring_a, s.spring_b, s.spring_sa, s.spring_sb, s.spring_k,
-                               s.spring_c, s.spring_free_m, s.force_body, s.force_s, s.force_dir, s.torque_a,
-                               s.torque_b)
+                               s.spring_c, s.spring_free_m, s.torsion_a, s.torsion_b, s.torsion_k, s.torsion_c,
+                               s.torsion_free_rad, s.force_body, s.force_s, s.force_dir, s.torque_a, s.torque_b)
 
 
 def applied_force(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray) -> np.ndarray:
     """Generalized applied force: gravity, the spring-dampers (tension
-    k (length − free length) + c d(length)/dt along their line) and the inputs."""
+    k (length − free length) + c d(length)/dt along their line), the torsion springs and the inputs."""
     return _force_terms(system, q, v, inputs)[0]
 
 
 def force_tangents(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray):
-    """(K_t, C_t) = (−∂f/∂q, −∂f/∂q̇) of the spring-dampers.
+    """(K_t, C_t) = (−∂f/∂q, −∂f/∂q̇) of the spring-dampers and torsion springs.
 
     The spring's stiffness along its line and its geometric stiffness (tension over
     length across it) are included; the dampers' geometric terms and the point

@@ -11,7 +11,9 @@ moves near vertically); B-E-G-F keeps the head support level. The head slides
 vertically on the head support on a left and a right spring-damper (in the plane
 they act in parallel; head roll is a later, out-of-plane addition). The pneumatic
 drive is a torque at A, computed so that the static contact force at the nominal
-working height is ``drive.static_contact_force_N``.
+working height is ``drive.static_contact_force_N``, with a slope (a torsion spring
+at A, zero at the nominal angle) computed so that the static force falls by
+``drive.quasi_static_stiffness_N_per_m`` per metre of rise there.
 
 >>> pantograph = build(default_parameters())
 >>> round(pantograph.drive_torque_Nm, 1) > 0, pantograph.system.coordinate_count, pantograph.system.constraint_count
@@ -29,7 +31,7 @@ from scipy.optimize import brentq
 
 from modelkit.parameters import ParameterSet
 from pantograph_fmu.multibody.model import (
-    GRAVITY_M_PER_S2, Body, PointDriver, PointForce, PrismaticJoint, RevoluteJoint, SpringDamper, System, Torque, applied_force,
+    GRAVITY_M_PER_S2, Body, PointDriver, PointForce, PrismaticJoint, RevoluteJoint, SpringDamper, System, Torque, TorsionSpring, applied_force,
     compile_system, constraint_jacobian, point_positions)
 
 PARAMETER_FILE = Path(__file__).resolve().parent.parent / "multibody_parameters.toml"
@@ -150,9 +152,12 @@ def lower_arm_angle_for_height(p: ParameterSet, working_height_m: float) -> floa
                   angles[i - 1], angles[i], xtol=1e-15)
 
 
-def describe(p: ParameterSet, lower_arm_angle_rad: float, held_by_wire: bool = False):
+def describe(p: ParameterSet, lower_arm_angle_rad: float, held_by_wire: bool = False,
+             drive_slope_Nm_per_rad: float = 0.0, nominal_lower_arm_angle_rad: float | None = None):
     """(bodies, joints, springs, inputs) of the pantograph in the configuration of ``lower_arm_angle_rad``.
 
+    The drive's torque falls by ``drive_slope_Nm_per_rad`` per radian of lower-arm
+    rise above ``nominal_lower_arm_angle_rad`` (default: the configuration's angle).
     ``held_by_wire`` adds a vertical driver at the contact strip (a rigid wire; its
     multiplier is the contact force) for static characteristics and slow sweeps.
     """
@@ -177,6 +182,8 @@ def describe(p: ParameterSet, lower_arm_angle_rad: float, held_by_wire: bool = F
     springs = [SpringDamper(f"suspension_{side}", "head_support", tuple(pts["head_pivot"]), "head",
                             tuple(pts["head_centre"]), stiffness / 2, damping / 2,
                             free_length_m=length_m + static_load_N / stiffness) for side in ("left", "right")]
+    nominal = lower_arm_angle_rad if nominal_lower_arm_angle_rad is None else nominal_lower_arm_angle_rad
+    springs.append(TorsionSpring("drive_slope", None, "lower_arm", drive_slope_Nm_per_rad, nominal))
     inputs = [PointForce("contact_force_N", "head", tuple(pts["contact"]), (0.0, -1.0))]
     for body in LOADED_BODIES:
         inputs += [PointForce(f"{body}_force_x_N", body, tuple(centre[body]), (1.0, 0.0)),
@@ -193,7 +200,8 @@ class Pantograph:
     parameters: ParameterSet
     system: System              # contact force as an input
     held_system: System         # the same, with the contact strip held by a rigid wire (a driver)
-    drive_torque_Nm: float
+    drive_torque_Nm: float      # at the nominal height
+    drive_slope_Nm_per_rad: float
     friction: bool
 
     def inputs(self, contact_force_N: float = 0.0, **external: float) -> np.ndarray:
@@ -217,17 +225,19 @@ def _check_parameters(p: ParameterSet) -> None:
 
 
 def build(p: ParameterSet) -> Pantograph:
-    """Compile the pantograph at ``drive.nominal_working_height_m`` and compute its drive torque.
+    """Compile the pantograph at ``drive.nominal_working_height_m`` and compute its drive.
 
     The drive torque T makes the nominal configuration, with the springs at their
     static length, a static equilibrium under the static contact force: the
     generalized forces f + T e_T lie in the span of Φ_qᵀ (solved by least squares;
-    the head's own balance holds by the springs' free length).
+    the head's own balance holds by the springs' free length). By virtual work,
+    F W′ = T(φ) − Σ m g z_i′ (′ = d/dφ, φ the lower-arm angle), so a torque slope
+    −k adds −k / W′² to dF/dW: k is set from the slope of the constant-torque
+    characteristic (two static solves) to give dF/dW = −quasi_static_stiffness.
     """
     _check_parameters(p)
     phi = lower_arm_angle_for_height(p, p["drive.nominal_working_height_m"])
     system = compile_system(*describe(p, phi))
-    held = compile_system(*describe(p, phi, held_by_wire=True))
     q = system.reference_q
     zero_v = np.zeros(system.coordinate_count)
     u = np.zeros(len(system.input_names))
@@ -241,7 +251,18 @@ def build(p: ParameterSet) -> Pantograph:
     imbalance = np.abs(a @ x - f).max()
     if imbalance > 1e-6:
         raise ValueError(f"no drive torque balances the nominal configuration (residual {imbalance:.2e} N)")
-    return Pantograph(p, system, held, float(x[-1]), bool(p["friction.enabled"]))
+    constant_torque = Pantograph(p, system, compile_system(*describe(p, phi, held_by_wire=True)), float(x[-1]),
+                                 0.0, bool(p["friction.enabled"]))
+    step_m = 1e-3
+    height = p["drive.nominal_working_height_m"]
+    force, _ = static_characteristic(constant_torque, [height - step_m, height + step_m])
+    eps = 1e-6
+    lever = (configuration(p, phi + eps)["points"]["contact"][1]
+             - configuration(p, phi - eps)["points"]["contact"][1]) / (2 * eps)
+    slope = ((force[1] - force[0]) / (2 * step_m) + p["drive.quasi_static_stiffness_N_per_m"]) * lever ** 2
+    return Pantograph(p, compile_system(*describe(p, phi, drive_slope_Nm_per_rad=slope)),
+                      compile_system(*describe(p, phi, held_by_wire=True, drive_slope_Nm_per_rad=slope)),
+                      float(x[-1]), float(slope), bool(p["friction.enabled"]))
 
 
 def working_height_m(pantograph: Pantograph, q: np.ndarray) -> float:
