@@ -175,3 +175,12 @@ def test_gravity_acts_on_every_body():
     system = four_bar(np.radians(60.0))
     f = applied_force(system, system.reference_q, np.zeros(9), np.zeros(2))
     assert f[1::3].sum() == pytest.approx(-GRAVITY_M_PER_S2 * 4.5)
+
+
+def test_docstring_examples():
+    import doctest
+
+    from pantograph_fmu.multibody import integrator, linear, model, pantograph
+    for module in (model, integrator, pantograph, linear):
+        failures, tried = doctest.testmod(module)
+        assert tried > 0 and failures == 0, module.__name__

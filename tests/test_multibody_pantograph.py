@@ -162,3 +162,28 @@ def test_a_geometry_that_cannot_close_or_reach_is_refused(name, value, message):
 def test_non_positive_mass_is_refused_with_its_name():
     with pytest.raises(ParameterError, match="head.mass_kg"):
         default_parameters().override("head.mass_kg", 0.0)
+
+
+def test_save_and_restore_through_stick_slip_is_bit_identical(pantograph):
+    """A contact force swinging ±8 N at 1 Hz makes the linkage stick and slip; a restored copy continues exactly."""
+    system = pantograph.system
+    stepper = Stepper(system, SCHEME, friction=True)
+
+    def force(t):
+        return pantograph.inputs(110.0 + 8.0 * np.sin(2 * np.pi * t))
+
+    state = stepper.initial_state(system.reference_q, np.zeros(system.coordinate_count), force(0.0))
+    pivot_limit_Nm = pantograph.parameters["friction.lower_arm_pivot_Nm"]
+    sticking_steps = 0
+    for i in range(1, 1501):
+        state = stepper.step(state, 1e-3, force(i * 1e-3))
+        sticking_steps += abs(state.friction_torque_Nm[0]) < pivot_limit_Nm - 1e-9
+        if i == 700:
+            saved = state.copy()
+    again = saved
+    for i in range(701, 1501):
+        again = stepper.step(again, 1e-3, force(i * 1e-3))
+    assert 0 < sticking_steps < 1500                     # both regimes occurred
+    for name in ("q", "v", "acceleration", "algorithmic_acceleration", "multipliers_N", "friction_torque_Nm"):
+        assert np.array_equal(getattr(state, name), getattr(again, name)), name
+
