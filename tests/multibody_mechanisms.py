@@ -28,7 +28,7 @@ def pendulum_period_s(amplitude_rad: float) -> float:
     return 4 * np.sqrt(equivalent_length_m / GRAVITY_M_PER_S2) * ellipk(np.sin(amplitude_rad / 2) ** 2)
 
 
-def pendulum_angle_rad(system, q) -> float:
+def pendulum_angle_rad(q) -> float:
     """Angle of the rod from hanging straight down."""
     return float(q[2] + np.pi / 2)
 

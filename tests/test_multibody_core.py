@@ -5,13 +5,11 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
 from multibody_mechanisms import (
-    COUPLER_M, CRANK_M, GROUND_M, ROCKER_M, ROD_LENGTH_M, ROD_MASS_KG, four_bar, four_bar_angles,
+    CRANK_M, ROCKER_M, ROD_LENGTH_M, ROD_MASS_KG, four_bar, four_bar_angles,
     four_bar_points, four_bar_potential_J, pendulum, pendulum_angle_rad, pendulum_period_s)
 from pantograph_fmu.multibody.integrator import Stepper, scheme_parameters, static_equilibrium
 from pantograph_fmu.multibody.model import (
     GRAVITY_M_PER_S2, Body, RevoluteJoint, applied_force, compile_system, constraint_residual)
-
-NO_INPUT = np.zeros(0)
 
 
 def swing(system, scheme, h, t_end, v0=None):
@@ -29,7 +27,7 @@ def swing(system, scheme, h, t_end, v0=None):
 
 def measured_period_s(states, h):
     """Mean time between upward zero crossings of the pendulum angle (linear interpolation)."""
-    angle = np.array([pendulum_angle_rad(None, s.q) for s in states])
+    angle = np.array([pendulum_angle_rad(s.q) for s in states])
     t = h * np.arange(len(angle))
     i = np.nonzero((angle[:-1] < 0) & (angle[1:] >= 0))[0]
     crossings = t[i] - angle[i] / (angle[i + 1] - angle[i]) * h
@@ -56,7 +54,7 @@ def test_second_order_convergence_in_the_time_step():
     errors = []
     for h in (4e-3, 2e-3, 1e-3):
         states = swing(pendulum(amplitude), scheme_parameters("generalized-alpha", rho_infinity=0.8), h, 1.0)
-        errors.append(abs(pendulum_angle_rad(None, states[-1].q) - exact))
+        errors.append(abs(pendulum_angle_rad(states[-1].q) - exact))
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(np.abs(orders - 2.0) < 0.15), orders
 

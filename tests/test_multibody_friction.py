@@ -18,7 +18,7 @@ def tip_speeds_after(system, t_end_s, h=1e-3, friction=True):
     for _ in range(int(round(t_end_s / h))):
         state = stepper.step(state, h, NO_INPUT)
         speeds.append(abs(state.v[2]) * ROD_LENGTH_M)
-    moved = pendulum_angle_rad(system, state.q) - pendulum_angle_rad(system, system.reference_q)
+    moved = pendulum_angle_rad(state.q) - pendulum_angle_rad(system.reference_q)
     return max(speeds[len(speeds) // 2:]), abs(moved)
 
 

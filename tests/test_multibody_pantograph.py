@@ -37,18 +37,9 @@ def test_drive_torque_gives_the_static_contact_force_at_the_nominal_height(panto
 
 @pytest.mark.parametrize("height_m", [1.0, 1.7, 2.4])
 def test_static_force_is_the_virtual_work_balance_of_drive_and_weights(pantograph, height_m):
-    p = pantograph.parameters
     (q, lam), = held_at(pantograph, [height_m])
-    phi = q[2]                                      # lower-arm angle of the solved state
-    eps = 1e-6
-    up, down = configuration(p, phi + eps), configuration(p, phi - eps)
-    weights = {name: p[f"{name}.mass_kg"] * GRAVITY_M_PER_S2 for name in up["centre"]}
-    lift = sum(w * (up["centre"][k][1] - down["centre"][k][1]) for k, w in weights.items()) / (2 * eps)
-    d_height = (up["points"]["contact"][1] - down["points"]["contact"][1]) / (2 * eps)
-    nominal = lower_arm_angle_for_height(p, p["drive.nominal_working_height_m"])
-    torque = pantograph.drive_torque_Nm - pantograph.drive_slope_Nm_per_rad * (phi - nominal)
-    # δW = T δφ − Σ m g δz − F δW_contact = 0 with the head suspension frozen
-    assert lam[-1] == pytest.approx((torque - lift) / d_height, rel=2e-4)
+    # δW = T δφ − Σ m g δz − F δW_contact = 0 with the head suspension frozen, at the solved lower-arm angle
+    assert lam[-1] == pytest.approx(virtual_work_force_N(pantograph, q[2]), rel=2e-4)
 
 
 def test_static_force_falls_with_the_quasi_static_stiffness_at_the_nominal_height(pantograph):
@@ -187,3 +178,37 @@ def test_save_and_restore_through_stick_slip_is_bit_identical(pantograph):
     for name in ("q", "v", "acceleration", "algorithmic_acceleration", "multipliers_N", "friction_torque_Nm"):
         assert np.array_equal(getattr(state, name), getattr(again, name)), name
 
+
+
+def virtual_work_force_N(pantograph, phi, extra_work=0.0):
+    """The wire's force by virtual work at lower-arm angle ``phi`` (head suspension frozen):
+    (drive torque − Σ m g dz/dφ + extra_work) / (dW/dφ), ``extra_work`` being further generalized force along φ."""
+    p = pantograph.parameters
+    eps = 1e-6
+    up, down = configuration(p, phi + eps), configuration(p, phi - eps)
+    lift = sum(p[f"{k}.mass_kg"] * GRAVITY_M_PER_S2 * (up["centre"][k][1] - down["centre"][k][1])
+               for k in up["centre"]) / (2 * eps)
+    d_height = (up["points"]["contact"][1] - down["points"]["contact"][1]) / (2 * eps)
+    nominal = lower_arm_angle_for_height(p, p["drive.nominal_working_height_m"])
+    torque = pantograph.drive_torque_Nm - pantograph.drive_slope_Nm_per_rad * (phi - nominal)
+    return (torque - lift + extra_work) / d_height
+
+
+@pytest.mark.parametrize("name", ["head_force_z_N", "head_force_x_N", "upper_arm_force_z_N", "upper_arm_force_x_N",
+                                  "lower_arm_force_z_N", "lower_arm_moment_Nm", "upper_arm_moment_Nm"])
+def test_external_inputs_enter_the_static_force_by_their_virtual_work(pantograph, name):
+    """10 N (or N·m) on a body, held at the nominal height: the wire's force against virtual work."""
+    p, held = pantograph.parameters, pantograph.held_system
+    height = p["drive.nominal_working_height_m"]
+    q, lam = static_equilibrium(held, held.reference_q, pantograph.inputs(0.0, **{name: 10.0}), np.array([height]))
+    body = name.split("_force_")[0].split("_moment_")[0]
+    phi = q[2]
+    eps = 1e-6
+    up, down = configuration(p, phi + eps), configuration(p, phi - eps)
+    if "_moment_" in name:
+        rate = (up["angle"][body] - down["angle"][body]) / (2 * eps)
+    else:
+        axis = 0 if name.endswith("_x_N") else 1
+        rate = (up["centre"][body][axis] - down["centre"][body][axis]) / (2 * eps)
+    assert abs(lam[-1] - p["drive.static_contact_force_N"]) > 0.02     # the input matters (head x: little, the track is vertical)
+    assert lam[-1] == pytest.approx(virtual_work_force_N(pantograph, phi, 10.0 * rate), abs=2e-3)
