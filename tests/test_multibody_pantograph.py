@@ -212,3 +212,48 @@ def test_external_inputs_enter_the_static_force_by_their_virtual_work(pantograph
         rate = (up["centre"][body][axis] - down["centre"][body][axis]) / (2 * eps)
     assert abs(lam[-1] - p["drive.static_contact_force_N"]) > 0.02     # the input matters (head x: little, the track is vertical)
     assert lam[-1] == pytest.approx(virtual_work_force_N(pantograph, phi, 10.0 * rate), abs=2e-3)
+
+
+def test_constraint_drift_of_the_pantograph_over_15_seconds_with_friction(pantograph):
+    system = pantograph.system
+    stepper = Stepper(system, SCHEME, friction=True)
+    state = stepper.initial_state(system.reference_q, np.zeros(system.coordinate_count), pantograph.inputs(110.0))
+    worst, lowest, highest = 0.0, np.inf, -np.inf
+    for i in range(1, 15001):
+        t = i * 1e-3
+        state = stepper.step(state, 1e-3, pantograph.inputs(110.0 + 20.0 * np.sin(2 * np.pi * 0.5 * t)
+                                                            + 5.0 * np.sin(2 * np.pi * 6.0 * t)))
+        worst = max(worst, np.abs(constraint_residual(system, state.q)).max())
+        height = working_height_m(pantograph, state.q)
+        lowest, highest = min(lowest, height), max(highest, height)
+    assert worst <= 1e-9
+    assert highest - lowest > 0.05            # the linkage moved (±20 N against 50 N/m and friction)
+
+
+def test_coulomb_pin_friction_of_the_linkage_follows_its_reactions():
+    """Friction from μ r |reaction| only: the slow sweep's branches against the half-width from static reactions."""
+    p = default_parameters().with_overrides(
+        {**{f"friction.{name}_Nm": 0.0 for name in JOINTS}, "friction.pin_friction_coefficient": 0.15})
+    pantograph = build(p)
+    _, half_width = static_characteristic(pantograph, [1.7])
+    assert 1.0 < half_width[0] < 20.0
+    held = pantograph.held_system
+    stepper = Stepper(held, SCHEME, friction=True)
+    h, speed, duration = 2e-3, 0.01, 20.0
+    t = np.arange(1, int(round(duration / h)) + 1) * h
+    target = 1.65 + speed * np.minimum(t, duration - t)
+    (q0, _), = held_at(pantograph, [1.65])
+    state = stepper.initial_state(q0, np.zeros(held.coordinate_count), pantograph.inputs(0.0),
+                                  driver_acceleration=np.zeros(1))
+    force = np.empty_like(t)
+    for i, z in enumerate(target):
+        state = stepper.step(state, h, pantograph.inputs(0.0), np.array([z]))
+        force[i] = state.multipliers_N[-1]
+    window = np.abs(target - 1.7) < 0.04
+    raising, lowering = window & (t < duration / 2), window & (t > duration / 2)
+    width = np.mean(force[lowering]) - np.mean(force[raising])
+    grid = np.linspace(1.66, 1.74, 9)
+    frictionless, half_widths = static_characteristic(pantograph, grid)
+    expected = (np.mean(np.interp(target[lowering], grid, frictionless + half_widths))
+                - np.mean(np.interp(target[raising], grid, frictionless - half_widths)))
+    assert width == pytest.approx(expected, rel=0.1)

@@ -19,7 +19,9 @@ matrix well conditioned for small steps (Bottasso, Bauchau & Cardona 2007).
 Dry friction in revolute joint k, with relative angular velocity ω_k = (W q̇)_k,
 is set-valued: |τ_k| ≤ τ_max,k, and τ_k = −τ_max,k sign ω_k when the joint slips.
 τ_max,k = τ₀,k + μ_k r_k |λ_k| (a constant torque plus Coulomb friction on the pin
-of radius r_k under the joint's reaction force λ_k). It is written as the
+of radius r_k under the joint's reaction force λ_k, taken at the start of the step:
+with the limit moving inside the iteration, the pantograph's loops cycled between
+sticking and slipping without converging; one step behind is 1 ms here). It is written as the
 projection τ_k = proj[−τ_max, τ_max](τ_k − ρ ω_k), solved by a semi-smooth Newton
 method: a sticking joint gets the equation ω_k = −c τ_k at the end of the step, a
 slipping one its full friction torque. The creep compliance c (default 1e-7 rad/s
@@ -143,17 +145,11 @@ class Stepper:
         """The reaction forces (k, 2) of the friction joints, from the multipliers."""
         return multipliers[:2 * self.system.friction_count].reshape(-1, 2)[self.friction_joints]
 
-    def _friction_limit(self, multipliers: np.ndarray, scale: float) -> np.ndarray:
-        """τ_max of each friction joint divided by ``scale``, from the (equally scaled) multipliers."""
+    def _friction_limit(self, multipliers: np.ndarray) -> np.ndarray:
+        """τ_max of each friction joint [N·m] under the reactions in ``multipliers``."""
         lam = self._joint_reactions(multipliers)
         k = self.friction_joints
-        return self.system.rev_friction_Nm[k] / scale + self.system.rev_friction_m[k] * np.hypot(lam[:, 0], lam[:, 1])
-
-    def _reaction_direction(self, multipliers: np.ndarray) -> np.ndarray:
-        """d|λ_k|/dλ_k for each friction joint (k, 2); zero where the reaction vanishes."""
-        lam = self._joint_reactions(multipliers)
-        norm = np.hypot(lam[:, 0], lam[:, 1])
-        return np.where(norm[:, None] > 0, lam / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
+        return self.system.rev_friction_Nm[k] + self.system.rev_friction_m[k] * np.hypot(lam[:, 0], lam[:, 1])
 
     # -- initial state ------------------------------------------------------------------------
     def initial_state(self, q: np.ndarray, v: np.ndarray, inputs: np.ndarray, time_s: float = 0.0,
@@ -189,7 +185,7 @@ class Stepper:
             acc, lam = x[:n], x[n:n + nc]
             if not nr:
                 break
-            limit = self._friction_limit(lam, 1.0)
+            limit = self._friction_limit(lam)
             held = np.zeros(nr)
             held[sticking] = x[n + nc:]
             new_torque = np.where(sticking, held, -limit * np.sign(omega))

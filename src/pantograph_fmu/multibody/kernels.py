@@ -246,6 +246,12 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
             w_b[k] = 3 * rev_b[j] + 2
         if rev_a[j] < nb:
             w_a[k] = 3 * rev_a[j] + 2
+    # friction limits from the reactions at the start of the step (scaled like the torques): held
+    # fixed during the iteration, which otherwise can cycle between sticking and slipping
+    limit = np.empty(nr)
+    for k in range(nr):
+        j = friction_joints[k]
+        limit[k] = (friction_Nm[k] + friction_m[k] * np.sqrt(lam0[2 * j] ** 2 + lam0[2 * j + 1] ** 2)) / beta_p
     q1 = q0 + h * v0 + (0.5 * h * h) * alg0
     lam = lam0 / beta_p
     tau = tau0 / beta_p
@@ -274,10 +280,8 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
             r[n + c] = phi[c]
             for i in range(n):
                 r[i] += jac[c, i] * lam[c]
-        limit = np.empty(nr)
         trial = np.empty(nr)
         for k in range(nr):
-            j = friction_joints[k]
             omega = 0.0
             if w_b[k] >= 0:
                 omega += v1[w_b[k]]
@@ -285,7 +289,6 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
             if w_a[k] >= 0:
                 omega -= v1[w_a[k]]
                 r[w_a[k]] += tau[k]
-            limit[k] = friction_Nm[k] / beta_p + friction_m[k] * np.sqrt(lam[2 * j] ** 2 + lam[2 * j + 1] ** 2)
             trial[k] = tau[k] - omega / gamma_p - creep_s * tau[k]
             sticking[k] = abs(trial[k]) <= limit[k]
             r[n + m + k] = tau[k] - min(max(trial[k], -limit[k]), limit[k])
@@ -306,7 +309,6 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
                     lu[n + c, i] = jac[c, i]
             for k in range(nr):
                 row, col = n + m + k, n + m + k
-                j = friction_joints[k]
                 if w_b[k] >= 0:
                     lu[w_b[k], col] = -1.0
                 if w_a[k] >= 0:
@@ -319,11 +321,6 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
                     lu[row, col] = creep_s
                 else:
                     lu[row, col] = 1.0
-                    norm = np.sqrt(lam[2 * j] ** 2 + lam[2 * j + 1] ** 2)
-                    if norm > 0.0:
-                        sign = 1.0 if trial[k] > 0 else -1.0
-                        lu[row, n + 2 * j] = -sign * friction_m[k] * lam[2 * j] / norm
-                        lu[row, n + 2 * j + 1] = -sign * friction_m[k] * lam[2 * j + 1] / norm
             perm = lu_factor(lu)
             factored[:] = sticking
             have_factor = True
