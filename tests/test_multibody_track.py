@@ -26,7 +26,8 @@ def test_welch_psd_matches_the_formula_band_by_band(profile):
     p, x, z = profile
     spacing_m = x[1] - x[0]
     for rail in z:
-        f, s_f = welch(rail, fs=1 / spacing_m, nperseg=8192, window="hann")   # cycles/m, m²/(cycles/m); 2 km segments resolve 150 m
+        # f in cycles/m, s_f in m²/(cycles/m); 2 km segments resolve the 150 m band edge
+        f, s_f = welch(rail, fs=1 / spacing_m, nperseg=8192, window="hann")
         omega, s_omega = 2 * np.pi * f, s_f / (2 * np.pi)
         edges = 2 * np.pi / np.geomspace(150.0, 3.0, 9)                        # eight bands over 3-150 m
         for low, high in zip(edges[:-1], edges[1:]):
