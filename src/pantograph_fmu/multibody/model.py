@@ -21,7 +21,7 @@ True
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -191,7 +191,6 @@ class System:
     force_dir: np.ndarray
     torque_a: np.ndarray
     torque_b: np.ndarray
-    ground_q: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def body_count(self) -> int:
@@ -357,8 +356,8 @@ def compile_system(bodies, joints, springs=(), inputs=()) -> System:
 
 
 def extended(system: System, q: np.ndarray) -> np.ndarray:
-    """The coordinates with the ground's appended, as a (nb + 1, 3) array."""
-    return np.concatenate([q, system.ground_q]).reshape(-1, 3)
+    """The coordinates with the ground's (0, 0, 0) appended, as a (nb + 1, 3) array."""
+    return np.concatenate([q, np.zeros(3)]).reshape(-1, 3)
 
 
 def point_positions(system: System, q: np.ndarray, bodies: np.ndarray, offsets: np.ndarray):

@@ -30,6 +30,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from modelkit.parameters import ParameterSet
+from pantograph_fmu.multibody.integrator import static_equilibrium
 from pantograph_fmu.multibody.model import (
     GRAVITY_M_PER_S2, Body, PointDriver, PointForce, PrismaticJoint, RevoluteJoint, SpringDamper, System, Torque, TorsionSpring, applied_force,
     compile_system, constraint_jacobian, point_positions)
@@ -307,7 +308,6 @@ def static_characteristic(pantograph: Pantograph, heights_m) -> tuple[np.ndarray
     >>> round(float(force[0]), 6)
     110.0
     """
-    from pantograph_fmu.multibody.integrator import static_equilibrium     # the integrator builds on this module
     held, p = pantograph.held_system, pantograph.parameters
     q = held.reference_q
     forces, half_widths = [], []
