@@ -11,6 +11,7 @@ are drawn per rail from one seeded generator, so the same seed gives the same
 profiles bit for bit. A profile is a function of the position x only (not of any
 time step); a wheelset at distance d behind the first sees z(x − d).
 
+>>> from pantograph_fmu.multibody.pantograph import default_parameters
 >>> track = TrackProfile.from_parameters(default_parameters())
 >>> z = track.heights_m(np.array([0.0, 10.0]))
 >>> z.shape, bool(np.all(np.abs(z) < 0.05))
@@ -24,8 +25,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-
-from pantograph_fmu.multibody.pantograph import default_parameters
 
 RAILS = ("left", "right")
 
