@@ -11,6 +11,8 @@ from pantograph_fmu.multibody.integrator import Stepper, scheme_parameters, stat
 from pantograph_fmu.multibody.model import (
     GRAVITY_M_PER_S2, Body, RevoluteJoint, applied_force, compile_system, constraint_residual)
 
+NO_INPUT = np.zeros(0)
+
 
 def swing(system, scheme, h, t_end, v0=None):
     """States every step from rest (or ``v0``) at the reference configuration, inputs at zero."""
@@ -27,7 +29,10 @@ def swing(system, scheme, h, t_end, v0=None):
 
 def measured_period_s(states, h):
     """Mean time between upward zero crossings of the pendulum angle (linear interpolation)."""
-    angle = np.array([pendulum_angle_rad(s.q) for s in states])
+    return measured_period_from_angles(np.array([pendulum_angle_rad(s.q) for s in states]), h)
+
+
+def measured_period_from_angles(angle, h):
     t = h * np.arange(len(angle))
     i = np.nonzero((angle[:-1] < 0) & (angle[1:] >= 0))[0]
     crossings = t[i] - angle[i] / (angle[i + 1] - angle[i]) * h
@@ -183,3 +188,35 @@ def test_docstring_examples():
     for module in (model, integrator, pantograph, linear, track):
         failures, tried = doctest.testmod(module)
         assert tried > 0 and failures == 0, module.__name__
+
+
+def test_pendulum_on_an_accelerating_base_swings_with_the_apparent_gravity():
+    """The base rises with a = 3 m/s²: in its frame gravity is g + a, and the period follows."""
+    amplitude, lift = np.radians(40.0), 3.0
+    system = pendulum(amplitude)
+    stepper = Stepper(system, scheme_parameters("generalized-alpha", rho_infinity=0.95))
+    h = 1e-3
+    state = stepper.initial_state(system.reference_q, np.zeros(3), NO_INPUT, base_acceleration=[0.0, lift, 0.0])
+    angles = [pendulum_angle_rad(state.q)]
+    for i in range(1, 4001):
+        t = i * h
+        state = stepper.step(state, h, NO_INPUT, base_pose=[0.0, 0.5 * lift * t * t, 0.0],
+                             base_velocity=[0.0, lift * t, 0.0])
+        angles.append(pendulum_angle_rad(state.q))
+    assert np.abs(constraint_residual(system, state.q, base_pose=[0.0, 0.5 * lift * 16.0, 0.0])).max() < 1e-9
+    period = measured_period_from_angles(np.array(angles), h)
+    expected = pendulum_period_s(amplitude) * np.sqrt(GRAVITY_M_PER_S2 / (GRAVITY_M_PER_S2 + lift))
+    assert period == pytest.approx(expected, rel=2e-5)
+
+
+def test_a_base_moving_at_constant_velocity_changes_nothing_relative_to_it():
+    system = pendulum(np.radians(40.0))
+    stepper = Stepper(system, scheme_parameters("generalized-alpha", rho_infinity=0.95))
+    still = stepper.initial_state(system.reference_q, np.zeros(3), NO_INPUT)
+    speed = np.array([12.0, -0.5, 0.0])
+    moving = stepper.initial_state(system.reference_q, np.array([12.0, -0.5, 0.0]), NO_INPUT, base_velocity=speed)
+    for i in range(1, 1001):
+        still = stepper.step(still, 1e-3, NO_INPUT)
+        moving = stepper.step(moving, 1e-3, NO_INPUT, base_pose=speed * i * 1e-3, base_velocity=speed)
+    offset = speed * 1.0
+    assert np.abs(moving.q - still.q - offset).max() < 1e-9

@@ -153,21 +153,31 @@ class Stepper:
 
     # -- initial state ------------------------------------------------------------------------
     def initial_state(self, q: np.ndarray, v: np.ndarray, inputs: np.ndarray, time_s: float = 0.0,
-                      driver_acceleration: np.ndarray = np.zeros(0)) -> State:
+                      driver_acceleration: np.ndarray = np.zeros(0), base_pose: np.ndarray | None = None,
+                      base_velocity: np.ndarray | None = None, base_acceleration: np.ndarray | None = None) -> State:
         """A state with consistent accelerations, reactions and friction torques at (q, v).
 
         Joints at rest stick if the torque that holds them is within their friction
         limit, and slip with the limit torque otherwise (an active-set iteration).
+        The base (the ground) has the given pose, velocity and acceleration (default 0).
         """
         s, n, nc = self.system, self.system.coordinate_count, self.system.constraint_count
         nr = len(self.friction_joints)
         q, v = np.array(q, float), np.array(v, float)
-        jac = constraint_jacobian(s, q)
+        g, g_v, g_a = (np.zeros(3) if x is None else np.asarray(x, float)
+                       for x in (base_pose, base_velocity, base_acceleration))
+        jac = constraint_jacobian(s, q, g)
         eps = 1e-7
-        # Φ_q q̈ = −(Φ_q q̇)_q q̇, by a central difference along q̇ (exact for q̇ = 0)
-        curvature = (constraint_jacobian(s, q + eps * v) - constraint_jacobian(s, q - eps * v)) @ v / (2 * eps)
-        f = applied_force(s, q, v, inputs)
-        omega = self.w @ v
+        # Φ_q q̈ = −(d/dt Φ_(q,g)) (q̇, ġ) − Φ_g g̈, the time derivative by a central difference
+        # along the motion (exact at rest)
+        motion = np.concatenate([v, g_v])
+        curvature = (constraint_jacobian(s, q + eps * v, g + eps * g_v, with_base=True)
+                     - constraint_jacobian(s, q - eps * v, g - eps * g_v, with_base=True)) @ motion / (2 * eps)
+        curvature += constraint_jacobian(s, q, g, with_base=True)[:, n:] @ g_a
+        f = applied_force(s, q, v, inputs, g, g_v)
+        # relative rates of the friction joints; those on the ground turn against the base (a row of W
+        # sums to +1 or −1 exactly when one side is the ground)
+        omega = self.w @ v - g_v[2] * (self.w.sum(axis=1))
         sticking = np.abs(omega) < 1e-12
         torque = np.zeros(nr)
         lam = np.zeros(nc)
@@ -201,9 +211,10 @@ class Stepper:
         return State(float(time_s), q, v, acc, acc.copy(), lam, torques)
 
     # -- one step -----------------------------------------------------------------------------
-    def step(self, state: State, h: float, inputs: np.ndarray, targets: np.ndarray = np.zeros(0)) -> State:
-        """The state after a step of ``h`` seconds with ``inputs`` (and the drivers' ``targets``)
-        at their end-of-step values."""
+    def step(self, state: State, h: float, inputs: np.ndarray, targets: np.ndarray = np.zeros(0),
+             base_pose: np.ndarray | None = None, base_velocity: np.ndarray | None = None) -> State:
+        """The state after a step of ``h`` seconds with ``inputs``, the drivers' ``targets`` and
+        the base's pose and velocity (default at rest at (0, 0, 0)) at their end-of-step values."""
         s, p, joints = self.system, self.scheme, self.friction_joints
         inputs = np.asarray(inputs, float)
         if len(inputs) != len(s.input_names):
@@ -216,7 +227,8 @@ class Stepper:
         q, v, acc, alg, lam, tau, iterations = kernels.generalized_alpha_step(
             state.q, state.v, state.acceleration, state.algorithmic_acceleration, state.multipliers_N,
             state.friction_torque_Nm[joints], h, p.alpha_m, p.alpha_f, p.beta, p.gamma, inputs,
-            np.asarray(targets, float), s.mass_diagonal, s.gravity_force, s.rev_a, s.rev_b, s.rev_sa, s.rev_sb,
+            np.asarray(targets, float), np.zeros(3) if base_pose is None else np.asarray(base_pose, float),
+            np.zeros(3) if base_velocity is None else np.asarray(base_velocity, float), s.mass_diagonal, s.gravity_force, s.rev_a, s.rev_b, s.rev_sa, s.rev_sb,
             s.pri_a, s.pri_b, s.pri_sa, s.pri_sb, s.pri_normal, s.pri_angle_rad, s.driver_body, s.driver_s,
             s.driver_dir, s.spring_a, s.spring_b, s.spring_sa, s.spring_sb, s.spring_k, s.spring_c,
             s.spring_free_m, s.torsion_a, s.torsion_b, s.torsion_k, s.torsion_c, s.torsion_free_rad,

@@ -5,7 +5,8 @@ the vectorised numpy versions cost about 1 ms per evaluation for the pantograph'
 18 coordinates, dominated by call overhead, and a step needs several. The
 wrappers in ``model`` and ``integrator`` document the mathematics; these are the
 same formulas in compiled form. Body index ``nb`` (one past the last body) is
-the ground, fixed at (0, 0, 0).
+the ground, whose pose ``ground`` (x, z, θ) and velocity ``ground_v`` are given
+(the moving base: the vehicle's roof).
 """
 from __future__ import annotations
 
@@ -14,9 +15,9 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def _pose(q, nb, body):
+def _pose(q, nb, body, ground):
     if body == nb:
-        return 0.0, 0.0, 0.0
+        return ground[0], ground[1], ground[2]
     return q[3 * body], q[3 * body + 1], q[3 * body + 2]
 
 
@@ -27,63 +28,62 @@ def _arm(theta, sx, sz):
 
 
 @njit(cache=True, boundscheck=False)
-def constraint_terms(q, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal,
+def constraint_terms(q, ground, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal,
                      pri_angle, drv_body, drv_s, drv_dir):
-    """(Φ, Φ_q, the angle–angle diagonal of d(Φ_qᵀλ)/dq) at q (prismatic second derivatives left out)."""
+    """(Φ, Φ_q, the angle–angle diagonal of d(Φ_qᵀλ)/dq) at q (prismatic second derivatives left out).
+
+    Φ_q and the diagonal have three more columns, the ground's (Φ's dependence on the base).
+    """
     n = q.shape[0]
     nb = n // 3
     nr, npri, nd = rev_a.shape[0], pri_a.shape[0], drv_body.shape[0]
     m = 2 * nr + 2 * npri + nd
     phi = np.zeros(m)
-    jac = np.zeros((m, n))
-    hdiag = np.zeros(n)
+    jac = np.zeros((m, n + 3))
+    hdiag = np.zeros(n + 3)
     for k in range(nr):
         a, b = rev_a[k], rev_b[k]
-        xa, za, ta = _pose(q, nb, a)
-        xb, zb, tb = _pose(q, nb, b)
+        xa, za, ta = _pose(q, nb, a, ground)
+        xb, zb, tb = _pose(q, nb, b, ground)
         ax, az = _arm(ta, rev_sa[k, 0], rev_sa[k, 1])
         bx, bz = _arm(tb, rev_sb[k, 0], rev_sb[k, 1])
         phi[2 * k] = xa + ax - xb - bx
         phi[2 * k + 1] = za + az - zb - bz
         lx, lz = lam[2 * k], lam[2 * k + 1]
-        if a < nb:
-            jac[2 * k, 3 * a] = 1.0
-            jac[2 * k + 1, 3 * a + 1] = 1.0
-            jac[2 * k, 3 * a + 2] = -az
-            jac[2 * k + 1, 3 * a + 2] = ax
-            hdiag[3 * a + 2] -= lx * ax + lz * az
-        if b < nb:
-            jac[2 * k, 3 * b] = -1.0
-            jac[2 * k + 1, 3 * b + 1] = -1.0
-            jac[2 * k, 3 * b + 2] = bz
-            jac[2 * k + 1, 3 * b + 2] = -bx
-            hdiag[3 * b + 2] += lx * bx + lz * bz
+        jac[2 * k, 3 * a] = 1.0
+        jac[2 * k + 1, 3 * a + 1] = 1.0
+        jac[2 * k, 3 * a + 2] = -az
+        jac[2 * k + 1, 3 * a + 2] = ax
+        hdiag[3 * a + 2] -= lx * ax + lz * az
+        jac[2 * k, 3 * b] = -1.0
+        jac[2 * k + 1, 3 * b + 1] = -1.0
+        jac[2 * k, 3 * b + 2] = bz
+        jac[2 * k + 1, 3 * b + 2] = -bx
+        hdiag[3 * b + 2] += lx * bx + lz * bz
     for k in range(npri):
         r = 2 * nr + 2 * k
         a, b = pri_a[k], pri_b[k]
-        xa, za, ta = _pose(q, nb, a)
-        xb, zb, tb = _pose(q, nb, b)
+        xa, za, ta = _pose(q, nb, a, ground)
+        xb, zb, tb = _pose(q, nb, b, ground)
         ax, az = _arm(ta, pri_sa[k, 0], pri_sa[k, 1])
         bx, bz = _arm(tb, pri_sb[k, 0], pri_sb[k, 1])
         nx, nz = _arm(ta, pri_normal[k, 0], pri_normal[k, 1])
         dx, dz = xb + bx - xa - ax, zb + bz - za - az
         phi[r] = tb - ta - pri_angle[k]
         phi[r + 1] = nx * dx + nz * dz
-        if b < nb:
-            jac[r, 3 * b + 2] = 1.0
-            jac[r + 1, 3 * b] = nx
-            jac[r + 1, 3 * b + 1] = nz
-            jac[r + 1, 3 * b + 2] = -nx * bz + nz * bx
-        if a < nb:
-            jac[r, 3 * a + 2] = -1.0
-            jac[r + 1, 3 * a] = -nx
-            jac[r + 1, 3 * a + 1] = -nz
-            # the arm moves with body a, and so does the normal
-            jac[r + 1, 3 * a + 2] = nx * az - nz * ax - nz * dx + nx * dz
+        jac[r, 3 * b + 2] = 1.0
+        jac[r + 1, 3 * b] = nx
+        jac[r + 1, 3 * b + 1] = nz
+        jac[r + 1, 3 * b + 2] = -nx * bz + nz * bx
+        jac[r, 3 * a + 2] = -1.0
+        jac[r + 1, 3 * a] = -nx
+        jac[r + 1, 3 * a + 1] = -nz
+        # the arm moves with body a, and so does the normal
+        jac[r + 1, 3 * a + 2] = nx * az - nz * ax - nz * dx + nx * dz
     for k in range(nd):
         r = 2 * nr + 2 * npri + k
         b = drv_body[k]
-        xb, zb, tb = _pose(q, nb, b)
+        xb, zb, tb = _pose(q, nb, b, ground)
         bx, bz = _arm(tb, drv_s[k, 0], drv_s[k, 1])
         ex, ez = drv_dir[k, 0], drv_dir[k, 1]
         phi[r] = ex * (xb + bx) + ez * (zb + bz) - targets[k]
@@ -95,7 +95,7 @@ def constraint_terms(q, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b
 
 
 @njit(cache=True, boundscheck=False)
-def force_terms(q, v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c, spring_free,
+def force_terms(q, v, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c, spring_free,
                 torsion_a, torsion_b, torsion_k, torsion_c, torsion_free, force_body, force_s, force_dir, torque_a,
                 torque_b):
     """(f, K_t, C_t): applied generalized force and its tangents −∂f/∂q, −∂f/∂q̇ (springs only:
@@ -109,15 +109,15 @@ def force_terms(q, v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb,
     cols = np.zeros(6, np.int64)
     for k in range(spring_a.shape[0]):
         a, b = spring_a[k], spring_b[k]
-        xa, za, ta = _pose(q, nb, a)
-        xb, zb, tb = _pose(q, nb, b)
+        xa, za, ta = _pose(q, nb, a, ground)
+        xb, zb, tb = _pose(q, nb, b, ground)
         ax, az = _arm(ta, spring_sa[k, 0], spring_sa[k, 1])
         bx, bz = _arm(tb, spring_sb[k, 0], spring_sb[k, 1])
         dx, dz = xb + bx - xa - ax, zb + bz - za - az
         length = np.sqrt(dx * dx + dz * dz)
         ex, ez = dx / length, dz / length
-        vax, vaz, wa = _pose(v, nb, a)
-        vbx, vbz, wb = _pose(v, nb, b)
+        vax, vaz, wa = _pose(v, nb, a, ground_v)
+        vbx, vbz, wb = _pose(v, nb, b, ground_v)
         rate = ex * (vbx - wb * bz - vax + wa * az) + ez * (vbz + wb * bx - vaz - wa * ax)
         tension = spring_k[k] * (length - spring_free[k]) + spring_c[k] * rate
         # G = d(pb - pa)/d(q_a, q_b), 2 x 6
@@ -143,10 +143,10 @@ def force_terms(q, v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb,
                 ct[cols[i], cols[j]] += spring_c[k] * along[i] * along[j]
     for k in range(torsion_a.shape[0]):
         a, b = torsion_a[k], torsion_b[k]
-        _, _, ta = _pose(q, nb, a)
-        _, _, tb = _pose(q, nb, b)
-        _, _, wa = _pose(v, nb, a)
-        _, _, wb = _pose(v, nb, b)
+        _, _, ta = _pose(q, nb, a, ground)
+        _, _, tb = _pose(q, nb, b, ground)
+        _, _, wa = _pose(v, nb, a, ground_v)
+        _, _, wb = _pose(v, nb, b, ground_v)
         torque = -torsion_k[k] * (tb - ta - torsion_free[k]) - torsion_c[k] * (wb - wa)
         for i, sign in ((3 * b + 2, 1.0), (3 * a + 2, -1.0)):
             if i >= n:
@@ -159,7 +159,7 @@ def force_terms(q, v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb,
     nf = force_body.shape[0]
     for k in range(nf):
         b = force_body[k]
-        _, _, tb = _pose(q, nb, b)
+        _, _, tb = _pose(q, nb, b, ground)
         bx, bz = _arm(tb, force_s[k, 0], force_s[k, 1])
         ex, ez = force_dir[k, 0], force_dir[k, 1]
         f[3 * b] += inputs[k] * ex
@@ -217,14 +217,14 @@ def lu_solve(lu, perm, b):
 
 @njit(cache=True, boundscheck=False)
 def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, beta, gamma, inputs, targets,
-                           mass, gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal,
+                           ground, ground_v, mass, gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal,
                            pri_angle, drv_body, drv_s, drv_dir, spring_a, spring_b, spring_sa, spring_sb, spring_k,
                            spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
                            force_body, force_s, force_dir, torque_a, torque_b, friction_joints, friction_Nm, friction_m, creep, tolerance, max_iterations):
     """One index-3 generalized-α step with joint friction (see ``integrator`` for the equations).
 
     ``lam0`` are the reactions [N], ``tau0`` the friction torques of ``friction_joints``
-    [N·m]. Returns (q, v, q̈, a, λ, τ, iterations); iterations < 0 if it failed.
+    [N·m]; ``ground``, ``ground_v`` the base's pose and velocity at the end of the step. Returns (q, v, q̈, a, λ, τ, iterations); iterations < 0 if it failed.
     """
     n = q0.shape[0]
     nb = n // 3
@@ -269,9 +269,9 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
         a1 = (q1 - q_pred) / (beta * h * h)
         v1 = v_pred + (gamma * h) * a1
         acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
-        phi, jac, hdiag = constraint_terms(q1, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa,
+        phi, jac, hdiag = constraint_terms(q1, ground, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa,
                                            pri_sb, pri_normal, pri_angle, drv_body, drv_s, drv_dir)
-        f, kt, ct = force_terms(q1, v1, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k,
+        f, kt, ct = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k,
                                 spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
                                 force_body, force_s, force_dir, torque_a, torque_b)
         for i in range(n):
@@ -282,13 +282,18 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
                 r[i] += jac[c, i] * lam[c]
         trial = np.empty(nr)
         for k in range(nr):
+            # relative angular velocity; a joint on the ground turns against the base's rate
             omega = 0.0
             if w_b[k] >= 0:
                 omega += v1[w_b[k]]
                 r[w_b[k]] -= tau[k]
+            else:
+                omega += ground_v[2]
             if w_a[k] >= 0:
                 omega -= v1[w_a[k]]
                 r[w_a[k]] += tau[k]
+            else:
+                omega -= ground_v[2]
             trial[k] = tau[k] - omega / gamma_p - creep_s * tau[k]
             sticking[k] = abs(trial[k]) <= limit[k]
             r[n + m + k] = tau[k] - min(max(trial[k], -limit[k]), limit[k])

@@ -3,8 +3,9 @@
 Absolute coordinates: body ``b`` has ``q[3b:3b+3] = (x_m, z_m, theta_rad)``, the
 position of its centre of mass (x longitudinal, z upwards) and its angle. A point
 with body-fixed offset ``s`` from the centre of mass is at ``r + A(theta) s``. The
-ground is an extra body after the last one, fixed at (0, 0, 0); its points are
-given in global coordinates.
+ground (the base) is an extra body after the last one, at (0, 0, 0) in the
+reference configuration, where its points are given in global coordinates; its
+pose and velocity may be given per step (a moving base: the vehicle's roof).
 
 Everything is described in one reference configuration: a body by its centre of
 mass and angle there, a joint or a force element by the global position of its
@@ -312,6 +313,9 @@ def compile_system(bodies, joints, springs=(), inputs=()) -> System:
             raise ValueError(f"spring '{s.name}': its two points coincide (the line of action is undefined)")
     forces = [u for u in inputs if isinstance(u, PointForce)]
     torques = [u for u in inputs if isinstance(u, Torque)]
+    for item in forces + drivers:
+        if item.body is None:
+            raise ValueError(f"'{item.name}': a point force or driver needs a body, not the ground")
     fb = np.array([index(f"input '{u.name}'", u.body) for u in forces], dtype=int)
     ta = np.array([index(f"input '{u.name}'", u.body_a) for u in torques], dtype=int)
     tb = np.array([index(f"input '{u.name}'", u.body_b) for u in torques], dtype=int)
@@ -367,58 +371,71 @@ def point_positions(system: System, q: np.ndarray, bodies: np.ndarray, offsets: 
     return qe[bodies, :2] + arms, arms
 
 
-def _constraint_terms(system: System, q: np.ndarray, multipliers: np.ndarray, targets: np.ndarray):
+def _base(pose) -> np.ndarray:
+    pose = np.zeros(3) if pose is None else np.asarray(pose, float)
+    if pose.shape != (3,):
+        raise ValueError(f"a base pose or velocity is (x, z, theta), got shape {pose.shape}")
+    return pose
+
+
+def _constraint_terms(system: System, q, multipliers, targets, base_pose=None):
     s = system
-    return kernels.constraint_terms(np.asarray(q, float), np.asarray(multipliers, float), np.asarray(targets, float),
-                                    s.rev_a, s.rev_b, s.rev_sa, s.rev_sb, s.pri_a, s.pri_b, s.pri_sa, s.pri_sb,
-                                    s.pri_normal, s.pri_angle_rad, s.driver_body, s.driver_s, s.driver_dir)
+    return kernels.constraint_terms(np.asarray(q, float), _base(base_pose), np.asarray(multipliers, float),
+                                    _targets(system, targets), s.rev_a, s.rev_b, s.rev_sa, s.rev_sb, s.pri_a,
+                                    s.pri_b, s.pri_sa, s.pri_sb, s.pri_normal, s.pri_angle_rad, s.driver_body,
+                                    s.driver_s, s.driver_dir)
 
 
 def _targets(system: System, targets) -> np.ndarray:
-    targets = np.zeros(0) if targets is None else np.asarray(targets, float)
+    targets = np.zeros(len(system.driver_names)) if targets is None else np.asarray(targets, float)
     if len(targets) != len(system.driver_names):
         raise ValueError(f"expected {len(system.driver_names)} driver targets, got {len(targets)}")
     return targets
 
 
-def constraint_residual(system: System, q: np.ndarray, targets: np.ndarray | None = None) -> np.ndarray:
+def constraint_residual(system: System, q: np.ndarray, targets: np.ndarray | None = None,
+                        base_pose: np.ndarray | None = None) -> np.ndarray:
     """Φ(q): per revolute joint the gap between its two points (x, z) [m]; per prismatic
     joint the relative rotation [rad] and the offset across the axis [m]; per driver
-    the point's coordinate minus its target [m] (``targets``)."""
-    return _constraint_terms(system, q, np.zeros(system.constraint_count), _targets(system, targets))[0]
+    the point's coordinate minus its target [m] (``targets``). ``base_pose``: the
+    ground's (x, z, θ), default (0, 0, 0)."""
+    return _constraint_terms(system, q, np.zeros(system.constraint_count), targets, base_pose)[0]
 
 
-def constraint_jacobian(system: System, q: np.ndarray) -> np.ndarray:
-    """Φ_q(q), (constraint_count, coordinate_count)."""
-    targets = np.zeros(len(system.driver_names))
-    return _constraint_terms(system, q, np.zeros(system.constraint_count), targets)[1]
+def constraint_jacobian(system: System, q: np.ndarray, base_pose: np.ndarray | None = None,
+                        with_base: bool = False) -> np.ndarray:
+    """Φ_q(q), (constraint_count, coordinate_count); ``with_base`` adds the three columns of the base's pose."""
+    jac = _constraint_terms(system, q, np.zeros(system.constraint_count), None, base_pose)[1]
+    return jac if with_base else jac[:, :system.coordinate_count]
 
 
-def constraint_hessian_diagonal(system: System, q: np.ndarray, multipliers: np.ndarray) -> np.ndarray:
+def constraint_hessian_diagonal(system: System, q: np.ndarray, multipliers: np.ndarray,
+                                base_pose: np.ndarray | None = None) -> np.ndarray:
     """The angle–angle terms of d(Φ_qᵀ λ)/dq of the revolute joints and drivers (a diagonal).
 
     The prismatic joints' second derivatives are left out: Newton iterations
     converge to the same solution without them (they only change the rate).
     """
-    targets = np.zeros(len(system.driver_names))
-    return _constraint_terms(system, q, multipliers, targets)[2]
+    return _constraint_terms(system, q, multipliers, None, base_pose)[2][:system.coordinate_count]
 
 
-def _force_terms(system: System, q, v, inputs):
+def _force_terms(system: System, q, v, inputs, base_pose=None, base_velocity=None):
     s = system
     if len(inputs) != len(s.input_names):
         raise ValueError(f"expected {len(s.input_names)} input values ({', '.join(s.input_names)}), "
                          f"got {len(inputs)}")
-    return kernels.force_terms(np.asarray(q, float), np.asarray(v, float), np.asarray(inputs, float),
+    return kernels.force_terms(np.asarray(q, float), np.asarray(v, float), _base(base_pose), _base(base_velocity),
+                               np.asarray(inputs, float),
                                s.gravity_force, s.spring_a, s.spring_b, s.spring_sa, s.spring_sb, s.spring_k,
                                s.spring_c, s.spring_free_m, s.torsion_a, s.torsion_b, s.torsion_k, s.torsion_c,
                                s.torsion_free_rad, s.force_body, s.force_s, s.force_dir, s.torque_a, s.torque_b)
 
 
-def applied_force(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+def applied_force(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray,
+                  base_pose: np.ndarray | None = None, base_velocity: np.ndarray | None = None) -> np.ndarray:
     """Generalized applied force: gravity, the spring-dampers (tension
     k (length − free length) + c d(length)/dt along their line), the torsion springs and the inputs."""
-    return _force_terms(system, q, v, inputs)[0]
+    return _force_terms(system, q, v, inputs, base_pose, base_velocity)[0]
 
 
 def force_tangents(system: System, q: np.ndarray, v: np.ndarray, inputs: np.ndarray):
