@@ -1,0 +1,168 @@
+"""Rail vehicle, vertical dynamics: car body, two bogies, four wheelsets on Hertzian wheel–rail contact.
+
+Seventeen coordinates, displacements from the static equilibrium on a smooth
+track (upwards): car body (z, pitch θ, roll φ), bogies 1 (leading) and 2 (z, θ, φ),
+wheelsets 1-4 (z, φ). A point at (x, y) of a body (x forward from its centre, y to
+the left) rises by w = z + x θ + y φ (small angles: θ > 0 lifts the front, φ > 0
+the left side). Primary (per axle box) and secondary (per side and bogie) springs
+and dampers are linear; each wheel sits on its rail through a Hertzian spring,
+compression only: with δ = δ₀ + z_rail − w_wheel, the contact force is
+P = (δ/G)^{3/2} for δ > 0 and 0 otherwise (the wheel can lift, the run goes on),
+δ₀ = G P₀^{2/3} under the static wheel load P₀. Gravity and the static preloads
+cancel, so
+
+    M q̈ + C q̇ + K q = Bᵀ (P(q, z_rail) − P₀),
+
+B holding each wheel's contact row (w_wheel = B q). Time stepping: the
+generalized-α family of ``modelkit.integrators`` (HHT-α as the published model),
+with Newton iterations on the contact forces.
+
+>>> vehicle = Vehicle.from_parameters(default_parameters())
+>>> round(vehicle.static_wheel_load_N), round(vehicle.static_deflection_m * 1e6, 1)
+(54528, 74.7)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from modelkit.integrators import GeneralizedAlpha
+from pantograph_fmu.multibody.model import GRAVITY_M_PER_S2
+from pantograph_fmu.multibody.pantograph import default_parameters
+
+CAR_BODY, BOGIES, WHEELSETS = 0, (3, 6), (9, 11, 13, 15)     # index of each body's first coordinate
+COORDINATES = 17
+SIDES = (1.0, -1.0)                                           # left, right (y > 0 to the left)
+
+
+def _point(first: int, x_m: float, y_m: float, pitches: bool = True) -> np.ndarray:
+    """The row L with w = L q for the point (x, y) of the body whose coordinates start at ``first``."""
+    row = np.zeros(COORDINATES)
+    row[first] = 1.0
+    if pitches:
+        row[first + 1] = x_m
+        row[first + 2] = y_m
+    else:                       # a wheelset: (z, roll) only
+        row[first + 1] = y_m
+    return row
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """The vehicle's matrices, contact rows and static contact state."""
+
+    mass_kg: np.ndarray                 # (17,) diagonal
+    stiffness_N_per_m: np.ndarray       # (17, 17)
+    damping_Ns_per_m: np.ndarray
+    contact_rows: np.ndarray            # (8, 17): wheel i of wheelset i // 2, left then right
+    wheel_delay_m: np.ndarray           # (8,) distance of each wheel behind the leading wheelset
+    wheel_rail: np.ndarray              # (8,) 0 left rail, 1 right rail
+    static_wheel_load_N: float
+    hertz_G_m_per_N23: float
+    roof_row: np.ndarray                # w of the pantograph base (on the car body)
+
+    @property
+    def static_deflection_m(self) -> float:
+        return self.hertz_G_m_per_N23 * self.static_wheel_load_N ** (2.0 / 3.0)
+
+    @classmethod
+    def from_parameters(cls, p) -> "Vehicle":
+        v = {k.split(".", 1)[1]: p[k] for k in p if k.startswith("vehicle.")}
+        m = np.zeros(COORDINATES)
+        m[0:3] = v["car_body_mass_kg"], v["car_body_pitch_inertia_kgm2"], v["car_body_roll_inertia_kgm2"]
+        for first in BOGIES:
+            m[first:first + 3] = v["bogie_mass_kg"], v["bogie_pitch_inertia_kgm2"], v["bogie_roll_inertia_kgm2"]
+        for first in WHEELSETS:
+            m[first:first + 2] = v["wheelset_mass_kg"], v["wheelset_roll_inertia_kgm2"]
+        half_base, half_bogies = v["wheelbase_m"] / 2, v["bogie_centre_spacing_m"] / 2
+        if not half_base < half_bogies:
+            raise ValueError("vehicle.wheelbase_m must be shorter than vehicle.bogie_centre_spacing_m")
+        k = np.zeros((COORDINATES, COORDINATES))
+        c = np.zeros_like(k)
+
+        def connect(upper, lower, stiffness, damping):
+            d = upper - lower
+            k[:] += stiffness * np.outer(d, d)
+            c[:] += damping * np.outer(d, d)
+
+        bogie_x = (half_bogies, -half_bogies)
+        for j, first in enumerate(BOGIES):
+            for side in SIDES:
+                y = side * v["secondary_half_spacing_m"]
+                connect(_point(CAR_BODY, bogie_x[j], y), _point(first, 0.0, y),
+                        v["secondary_stiffness_N_per_m"], v["secondary_damping_Ns_per_m"])
+                for axle, x in enumerate((half_base, -half_base)):
+                    y = side * v["primary_half_spacing_m"]
+                    connect(_point(first, x, y), _point(WHEELSETS[2 * j + axle], 0.0, y, pitches=False),
+                            v["primary_stiffness_N_per_m"], v["primary_damping_Ns_per_m"])
+        wheelset_x = np.array([bogie_x[0] + half_base, bogie_x[0] - half_base,
+                               bogie_x[1] + half_base, bogie_x[1] - half_base])
+        rows, delay, rail = [], [], []
+        for i, first in enumerate(WHEELSETS):
+            for r, side in enumerate(SIDES):
+                rows.append(_point(first, 0.0, side * v["contact_half_spacing_m"], pitches=False))
+                delay.append(wheelset_x[0] - wheelset_x[i])
+                rail.append(r)
+        weight_N = GRAVITY_M_PER_S2 * (v["car_body_mass_kg"] + 2 * v["bogie_mass_kg"] + 4 * v["wheelset_mass_kg"])
+        hertz = v["hertz_coefficient_m_per_N23"] * v["wheel_radius_m"] ** -0.149
+        return cls(m, k, c, np.array(rows), np.array(delay), np.array(rail, dtype=int), weight_N / 8, hertz,
+                   _point(CAR_BODY, v["pantograph_position_m"], 0.0))
+
+    def contact_forces_N(self, q: np.ndarray, rail_heights_m: np.ndarray):
+        """Wheel–rail forces P [N] (compression positive, 0 when lifted) and their stiffnesses dP/dδ [N/m]."""
+        compression = self.static_deflection_m + rail_heights_m - self.contact_rows @ q
+        pressed = np.maximum(compression, 0.0)
+        force = (pressed / self.hertz_G_m_per_N23) ** 1.5
+        return force, 1.5 * np.sqrt(pressed) / self.hertz_G_m_per_N23 ** 1.5
+
+    def linear_stiffness_N_per_m(self) -> np.ndarray:
+        """K with the contact springs linearised at the static wheel load: K + Bᵀ k_H B."""
+        k_contact = 1.5 * self.static_wheel_load_N / self.static_deflection_m
+        return self.stiffness_N_per_m + k_contact * self.contact_rows.T @ self.contact_rows
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """Plain arrays and the time: copy to save, hand back to restore."""
+
+    time_s: float
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    contact_load_N: np.ndarray          # Bᵀ (P − P₀) at time_s: the old load of the next step
+
+    def copy(self) -> "VehicleState":
+        return replace(self, q=self.q.copy(), v=self.v.copy(), a=self.a.copy(),
+                       contact_load_N=self.contact_load_N.copy())
+
+
+def at_rest(vehicle: Vehicle) -> VehicleState:
+    """The static equilibrium on a smooth track."""
+    zeros = np.zeros(COORDINATES)
+    return VehicleState(0.0, zeros, zeros.copy(), zeros.copy(), zeros.copy())
+
+
+def step(vehicle: Vehicle, scheme: GeneralizedAlpha, state: VehicleState, rail_heights_m: np.ndarray,
+         tolerance_m: float = 1e-13, max_iterations: int = 30) -> VehicleState:
+    """Advance by ``scheme.h`` with each wheel's rail height (8,) at the end of the step (Newton on the contacts)."""
+    m, c, k = vehicle.mass_kg, vehicle.damping_Ns_per_m, vehicle.stiffness_N_per_m
+    d_pred, v_pred = scheme.predict(state.q, state.v, state.a)
+    known = scheme.rhs(lambda x: m * x, lambda x: c @ x, lambda x: k @ x, state.q, state.v, state.a, d_pred,
+                       v_pred, np.zeros(COORDINATES), state.contact_load_N)
+    c_m, c_c, c_k = scheme.effective_coefficients()
+    k_eff = np.diag(c_m * m) + c_c * c + c_k * k
+    b = vehicle.contact_rows
+    q = d_pred.copy()
+    for _ in range(max_iterations):
+        force, stiffness = vehicle.contact_forces_N(q, rail_heights_m)
+        load = b.T @ (force - vehicle.static_wheel_load_N)
+        dq = np.linalg.solve(k_eff + c_k * (b.T * stiffness) @ b, k_eff @ q - known - c_k * load)
+        q = q - dq
+        if np.abs(dq).max() <= tolerance_m:
+            break
+    else:
+        raise RuntimeError(f"vehicle step at t = {state.time_s:.6f} s did not converge")
+    force, _ = vehicle.contact_forces_N(q, rail_heights_m)
+    v, a = scheme.correct(q, d_pred, v_pred)
+    return VehicleState(state.time_s + scheme.h, q, v, a, b.T @ (force - vehicle.static_wheel_load_N))
