@@ -183,9 +183,9 @@ def test_gravity_acts_on_every_body():
 def test_docstring_examples():
     import doctest
 
-    from pantograph_fmu import track
+    from pantograph_fmu import track, vehicle
     from pantograph_fmu.multibody import integrator, linear, model, pantograph
-    for module in (model, integrator, pantograph, linear, track):
+    for module in (model, integrator, pantograph, linear, track, vehicle):
         failures, tried = doctest.testmod(module)
         assert tried > 0 and failures == 0, module.__name__
 

@@ -17,6 +17,7 @@ B holding each wheel's contact row (w_wheel = B q). Time stepping: the
 generalized-α family of ``modelkit.integrators`` (HHT-α as the published model),
 with Newton iterations on the contact forces.
 
+>>> from pantograph_fmu.multibody.pantograph import default_parameters
 >>> vehicle = Vehicle.from_parameters(default_parameters())
 >>> round(vehicle.static_wheel_load_N), round(vehicle.static_deflection_m * 1e6, 1)
 (54528, 74.7)
@@ -29,7 +30,6 @@ import numpy as np
 
 from modelkit.integrators import GeneralizedAlpha
 from pantograph_fmu.multibody.model import GRAVITY_M_PER_S2
-from pantograph_fmu.multibody.pantograph import default_parameters
 
 CAR_BODY, BOGIES, WHEELSETS = 0, (3, 6), (9, 11, 13, 15)     # index of each body's first coordinate
 COORDINATES = 17
