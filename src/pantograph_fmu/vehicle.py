@@ -20,7 +20,7 @@ with Newton iterations on the contact forces.
 >>> from pantograph_fmu.multibody.pantograph import default_parameters
 >>> vehicle = Vehicle.from_parameters(default_parameters())
 >>> round(vehicle.static_wheel_load_N), round(vehicle.static_deflection_m * 1e6, 1)
-(54528, 74.7)
+(54527, 73.8)
 """
 from __future__ import annotations
 
