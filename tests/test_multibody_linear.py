@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from pantograph_fmu.multibody.integrator import Stepper, scheme_parameters
-from pantograph_fmu.multibody.linear import equivalent_two_mass, modes, receptance_m_per_N
+from pantograph_fmu.multibody.linear import base_transmissibility, equivalent_two_mass, modes, receptance_m_per_N
 from pantograph_fmu.multibody.pantograph import build, default_parameters, working_height_m
 
 
@@ -56,3 +56,34 @@ def test_equivalent_two_mass_parameters(pantograph):
                                               "head_support"))
     assert p["head_support.mass_kg"] < lumped["frame.mass_kg"] < moving
     assert abs(lumped["mass_coupling_kg"]) < 0.05
+
+
+def test_head_response_to_a_heaving_base_against_the_linear_transmissibility(pantograph):
+    """The base heaves 1 mm at 3 Hz under a constant contact force (the moving base of the time stepping
+    against the linearised transmissibility)."""
+    system = pantograph.system
+    stepper = Stepper(system, scheme_parameters("hht", hht_alpha=0.05), friction=False)
+    frequency_Hz, amplitude_m = 3.0, 1e-3
+    omega = 2 * np.pi * frequency_Hz
+    u = pantograph.inputs(pantograph.parameters["drive.static_contact_force_N"])
+    v0 = np.zeros(system.coordinate_count)
+    v0[1::3] = amplitude_m * omega                         # everything moves with the base at the start
+    state = stepper.initial_state(system.reference_q, v0, u, base_velocity=[0.0, amplitude_m * omega, 0.0])
+    h = 1e-3
+    t = np.arange(1, 8001) * h
+    height = np.empty_like(t)
+    for i, ti in enumerate(t):
+        base = amplitude_m * np.sin(omega * ti)
+        state = stepper.step(state, h, u, base_pose=[0.0, base, 0.0],
+                             base_velocity=[0.0, amplitude_m * omega * np.cos(omega * ti), 0.0])
+        height[i] = working_height_m(pantograph, state.q)
+    expected = base_transmissibility(pantograph, [frequency_Hz])[0]      # contact-strip height per base heave
+    natural, _ = modes(pantograph)
+    basis = [np.ones_like(t)]
+    for f in (frequency_Hz, *natural):
+        basis += [np.sin(2 * np.pi * f * t), np.cos(2 * np.pi * f * t)]
+    fit, *_ = np.linalg.lstsq(np.column_stack(basis), height - height[0], rcond=None)
+    measured = (fit[1] - 1j * fit[2]) / amplitude_m
+    assert abs(measured - expected) < 0.02 * abs(expected)
+    assert abs(expected - 1.0) > 0.1                        # the linkage does not simply ride along
+    assert base_transmissibility(pantograph, [0.0])[0] == pytest.approx(1.0)      # slowly, it does

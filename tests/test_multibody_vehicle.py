@@ -113,3 +113,16 @@ def test_vehicle_state_save_and_restore_on_the_irregular_track_is_bit_identical(
 def test_non_physical_vehicle_parameters_are_refused(name, value):
     with pytest.raises(ValueError, match=name.replace(".", r"\.")):
         default_parameters().override(name, value)
+
+
+@pytest.mark.parametrize("knee_leading", [True, False])
+def test_base_motion_follows_the_car_body(knee_leading):
+    p = default_parameters().with_overrides({"vehicle.pantograph_knee_leading": knee_leading})
+    vehicle = Vehicle.from_parameters(p)
+    q = np.zeros(17)
+    q[CAR_BODY], q[CAR_BODY + 1], q[CAR_BODY + 2] = 0.01, 0.002, 0.003           # bounce, pitch, roll
+    pose, _ = vehicle.base_motion(q, np.zeros(17))
+    sign = 1.0 if knee_leading else -1.0
+    x_p, h = p["vehicle.pantograph_position_m"], p["vehicle.roof_height_m"]
+    # a point above the car body's centre line: the roll does not lift it
+    assert pose == pytest.approx([-sign * h * 0.002, 0.01 + x_p * 0.002, sign * 0.002], abs=1e-15)

@@ -61,6 +61,8 @@ class Vehicle:
     static_wheel_load_N: float
     hertz_G_m_per_N23: float
     roof_row: np.ndarray                # w of the pantograph base (on the car body)
+    roof_height_m: float
+    knee_leading: bool
 
     @property
     def static_deflection_m(self) -> float:
@@ -107,7 +109,8 @@ class Vehicle:
         weight_N = GRAVITY_M_PER_S2 * (v["car_body_mass_kg"] + 2 * v["bogie_mass_kg"] + 4 * v["wheelset_mass_kg"])
         hertz = v["hertz_coefficient_m_per_N23"] * v["wheel_radius_m"] ** -0.149
         return cls(m, k, c, np.array(rows), np.array(delay), np.array(rail, dtype=int), weight_N / 8, hertz,
-                   _point(CAR_BODY, v["pantograph_position_m"], 0.0))
+                   _point(CAR_BODY, v["pantograph_position_m"], 0.0), v["roof_height_m"],
+                   v["pantograph_knee_leading"])
 
     def contact_forces_N(self, q: np.ndarray, rail_heights_m: np.ndarray):
         """Wheel–rail forces P [N] (compression positive, 0 when lifted) and their stiffnesses dP/dδ [N/m]."""
@@ -115,6 +118,22 @@ class Vehicle:
         pressed = np.maximum(compression, 0.0)
         force = (pressed / self.hertz_G_m_per_N23) ** 1.5
         return force, 1.5 * np.sqrt(pressed) / self.hertz_G_m_per_N23 ** 1.5
+
+    def base_motion(self, q: np.ndarray, v: np.ndarray):
+        """Pose (x, z, θ) and velocity of the pantograph's base frame, in the pantograph's coordinates.
+
+        The mounting point at ``roof_height_m`` above the car body's centre of mass
+        heaves by ``roof_row`` and moves back by height times pitch; the frame pitches
+        with the car body. With the knee trailing, the pantograph's x and angles are
+        the vehicle's mirrored.
+        """
+        sign = 1.0 if self.knee_leading else -1.0
+        pitch = CAR_BODY + 1
+
+        def pose(x):
+            return np.array([-sign * self.roof_height_m * x[pitch], self.roof_row @ x, sign * x[pitch]])
+
+        return pose(q), pose(v)
 
     def linear_stiffness_N_per_m(self) -> np.ndarray:
         """K with the contact springs linearised at the static wheel load: K + Bᵀ k_H B."""

@@ -46,7 +46,7 @@ def _jacobian(pantograph: Pantograph, y: np.ndarray, eps: float = 1e-6) -> np.nd
 
 
 def reduced_matrices(pantograph: Pantograph):
-    """(M_r, C_r, K_r, b) in (φ, s) at the nominal static state; b = ∂(contact height)/∂(φ, s)."""
+    """(M_r, C_r, K_r, b, J) in (φ, s) at the nominal static state; b = ∂(contact height)/∂(φ, s), J = ∂q/∂(φ, s)."""
     s, p = pantograph.system, pantograph.parameters
     y0 = np.array([lower_arm_angle_for_height(p, p["drive.nominal_working_height_m"]), 0.0])
     u = pantograph.inputs(p["drive.static_contact_force_N"])
@@ -64,7 +64,7 @@ def reduced_matrices(pantograph: Pantograph):
     unit_lift[s.input_index("contact_force_N")] = -1.0          # the input pushes down: −1 N lifts
     b = j.T @ (applied_force(s, coordinates(pantograph, *y0), zero_v, unit_lift)
                - applied_force(s, coordinates(pantograph, *y0), zero_v, np.zeros_like(u)))
-    return j.T @ (s.mass_diagonal[:, None] * j), j.T @ c_t @ j, 0.5 * (k_r + k_r.T), b
+    return j.T @ (s.mass_diagonal[:, None] * j), j.T @ c_t @ j, 0.5 * (k_r + k_r.T), b, j
 
 
 def lumped_matrices(pantograph: Pantograph):
@@ -75,7 +75,7 @@ def lumped_matrices(pantograph: Pantograph):
     K = [[k₁, −k₁], [−k₁, k₁ + k₂]], C likewise; off-diagonal mass terms measure
     what such a model leaves out.
     """
-    m_r, c_r, k_r, b = reduced_matrices(pantograph)
+    m_r, c_r, k_r, b, _ = reduced_matrices(pantograph)
     # z = A (φ, s) with z₁ = b·(φ, s) and z₂ = z₁ − s
     a = np.array([b, b - np.array([0.0, 1.0])])
     t = np.linalg.inv(a)
@@ -95,6 +95,22 @@ def receptance_m_per_N(pantograph: Pantograph, frequencies_Hz, linkage_stuck: bo
     load[0] = 1.0
     omega = 2 * np.pi * np.asarray(frequencies_Hz, float)
     return np.array([np.linalg.solve(k - w * w * m + 1j * w * c, load)[0] for w in omega])
+
+
+def base_transmissibility(pantograph: Pantograph, frequencies_Hz) -> np.ndarray:
+    """Complex contact-strip height per heave of the base, at each frequency, under a constant contact force.
+
+    The drive, the suspension and gravity act on the linkage relative to the base,
+    so with y = (φ, s) relative to it, M_r ÿ + C_r ẏ + K_r y = −Jᵀ M e_z ü for a base
+    heave u (e_z: every body moved up by 1 m). Jᵀ M e_z is not M_r times a lumped
+    (1, 1): the arms turn about the base, they do not ride along like the head.
+    """
+    m_r, c_r, k_r, b, j = reduced_matrices(pantograph)
+    heave = np.zeros(pantograph.system.coordinate_count)
+    heave[1::3] = 1.0
+    coupling = j.T @ (pantograph.system.mass_diagonal * heave)
+    omega = 2 * np.pi * np.asarray(frequencies_Hz, float)
+    return np.array([1.0 + b @ np.linalg.solve(k_r - w * w * m_r + 1j * w * c_r, w * w * coupling) for w in omega])
 
 
 def modes(pantograph: Pantograph):
