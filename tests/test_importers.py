@@ -72,26 +72,29 @@ FOREIGN_HOST = textwrap.dedent("""
 """)
 
 
-def run_foreign_host(ssp: Path, home: Path, stop_time: float) -> np.ndarray:
+def run_foreign_host(ssp: Path, home: Path, stop_time: float, env: dict | None = None) -> np.ndarray:
     run = subprocess.run([sys._base_executable, "-I", "-S", "-c", FOREIGN_HOST, SITE_PACKAGES, str(ssp),
-                          str(stop_time)], capture_output=True, text=True, env=clean_environment(home), timeout=600)
+                          str(stop_time)], capture_output=True, text=True,
+                         env={**clean_environment(home), **(env or {})}, timeout=600)
     assert run.returncode == 0, run.stderr[-3000:]
-    return np.array(json.loads(run.stdout.strip().splitlines()[-1]))
+    return np.array(json.loads(run.stdout.strip().splitlines()[-1])), run.stdout
 
 
 @pytest.fixture(scope="module")
 def foreign_runs(packed, tmp_path_factory):
     """fmpy's SSP runner in a Python without pantocat: three runs, ``pantocat run``, a fourth run."""
     home = tmp_path_factory.mktemp("home")
-    runs = [run_foreign_host(packed[250], home, 0.5) for _ in range(3)]
+    first, numba_log = run_foreign_host(packed[250], home, 0.5, env={"NUMBA_DEBUG_CACHE": "1"})
+    runs = [first] + [run_foreign_host(packed[250], home, 0.5)[0] for _ in range(2)]
     out = tmp_path_factory.mktemp("pantocat-run")
     pantocat = subprocess.run([str(Path(sys.executable).parent / "pantocat"), "run", str(packed[250]), "--stop-time",
                                "0.1", "--out", str(out)], capture_output=True, text=True,
                               env=clean_environment(home), timeout=600)
     rows = len(pd.read_csv(out / "results.csv")) if (out / "results.csv").is_file() else 0
-    runs.append(run_foreign_host(packed[250], home, 0.5))
+    runs.append(run_foreign_host(packed[250], home, 0.5)[0])
     bundles = sorted(p.name for p in (home / ".cache" / "pantocat" / "fmu-bundles").iterdir())
-    return {"runs": runs, "pantocat": pantocat, "pantocat_rows": rows, "bundles": bundles, "home": home}
+    return {"runs": runs, "pantocat": pantocat, "pantocat_rows": rows, "bundles": bundles, "home": home,
+            "numba_log": numba_log}
 
 
 def test_fmus_run_again_and_again_in_a_host_without_pantocat(foreign_runs):
@@ -103,6 +106,16 @@ def test_fmus_run_again_and_again_in_a_host_without_pantocat(foreign_runs):
     assert foreign_runs["pantocat_rows"] == 101  # pantocat's master ran on the same cache, t = 0 .. 0.1 s
 
 
+def test_the_first_run_loads_the_kernels_the_build_compiled(foreign_runs, built_fmus):
+    """A clean HOME: the Catenary FMU's first run loads the numba kernels shipped in the FMU and
+    compiles none (the bundled sources carry the time the cache was compiled against)."""
+    with zipfile.ZipFile(built_fmus["Catenary"]) as zf:
+        shipped = [n for n in zf.namelist() if n.endswith((".nbi", ".nbc"))]
+    assert len(shipped) >= 10
+    log = foreign_runs["numba_log"]
+    assert "[cache] data loaded" in log and "[cache] data saved" not in log, log[-2000:]  # loaded, none compiled
+
+
 def test_a_damaged_compile_cache_is_rebuilt(foreign_runs, packed):
     """numba's cache files cut short (as a full disk might leave them): the FMU deletes them, compiles
     anew and runs on, with the same numbers; the next load has a sound cache again."""
@@ -110,7 +123,7 @@ def test_a_damaged_compile_cache_is_rebuilt(foreign_runs, packed):
     assert len(cached) >= 10
     for path in cached:
         path.write_bytes(path.read_bytes()[:20])
-    assert np.array_equal(run_foreign_host(packed[250], foreign_runs["home"], 0.5), foreign_runs["runs"][0])
+    assert np.array_equal(run_foreign_host(packed[250], foreign_runs["home"], 0.5)[0], foreign_runs["runs"][0])
     rebuilt = sorted((foreign_runs["home"] / ".cache").rglob("__pycache__/*.nb[ic]"))
     assert len(rebuilt) >= 10 and all(path.stat().st_size > 20 for path in rebuilt if path.suffix == ".nbc")
 

@@ -48,6 +48,10 @@ from .errors import ModelError
 BUNDLE_DIR = "python-bundle"
 BUNDLE_INFO = "BUNDLE.json"
 CACHE_ENV = "PANTOCAT_FMU_CACHE"
+# The modification time every bundled source file carries (2000-01-01), set when the FMU is built
+# and again wherever the bundle is unpacked: numba's cache records its source's time and size,
+# so the kernels the build compiled and shipped load wherever the FMU is extracted.
+SOURCE_MTIME_NS = 946_684_800 * 10**9
 
 
 class BundleError(ModelError):
@@ -75,6 +79,18 @@ def _cache_root() -> Path | None:
     return Path(base) / "pantocat" / "fmu-bundles"
 
 
+def stamp_sources(root: Path, info: dict) -> None:
+    """Give the bundle's files in ``root`` the modification time the build gave them (where
+    that is allowed: a folder the process may not change keeps its times, and numba compiles)."""
+    for rel in info["manifest"]:
+        path = root / rel
+        try:
+            if path.stat().st_mtime_ns != SOURCE_MTIME_NS:
+                os.utime(path, ns=(SOURCE_MTIME_NS, SOURCE_MTIME_NS))
+        except OSError:
+            pass
+
+
 def _persistent_copy(source: Path, info: dict) -> Path | None:
     """A verified copy of the bundle in the user's cache folder (made once), or None."""
     cache = _cache_root()
@@ -87,8 +103,9 @@ def _persistent_copy(source: Path, info: dict) -> Path | None:
         cache.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{info['id']}-", dir=cache))
         try:
-            shutil.copytree(source, staging, dirs_exist_ok=True,
-                            ignore=shutil.ignore_patterns("__pycache__"))
+            # (numba's cache files come along: the build compiled them; Python's own are rebuilt)
+            shutil.copytree(source, staging, dirs_exist_ok=True, ignore=shutil.ignore_patterns("*.pyc"))
+            stamp_sources(staging, info)
             try:
                 os.rename(staging, target)
             except OSError:  # another process was faster, or a stale copy is in the way
@@ -141,6 +158,8 @@ class Bundle:
         bundle = cls._open.get(info["id"])
         if bundle is None:
             root = (_persistent_copy(source, info) if persistent else None) or source
+            if root == source:
+                stamp_sources(source, info)
             bundle = cls._open[info["id"]] = cls(root, info, f"_pantocat_bundle_{info['id']}")
         elif not bundle.root.is_dir():
             # A folder imported in place (an extraction) was deleted: the modules in memory stay

@@ -155,7 +155,7 @@ def _slave_support():
 
 def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
     """Write the slave script, its bundle and requirements into ``workdir``; return the script and bundle info."""
-    from modelkit.bundle import BUNDLE_DIR, BUNDLE_INFO
+    from modelkit.bundle import BUNDLE_DIR, BUNDLE_INFO, SOURCE_MTIME_NS
 
     bundle = workdir / BUNDLE_DIR
     manifest = {}
@@ -171,6 +171,7 @@ def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
             else:
                 shutil.copy2(path, target)
             manifest[rel] = hashlib.sha256(target.read_bytes()).hexdigest()
+            os.utime(target, ns=(SOURCE_MTIME_NS, SOURCE_MTIME_NS))
     template = (spec.root / spec.slave).read_text(encoding="utf-8")
     version = pantocat_version()
     identity = json.dumps({"model": spec.name, "manifest": manifest, "version": version,
@@ -392,8 +393,46 @@ def build(spec: ModelSpec, out: Path) -> Path:
     if problems:
         partial.unlink()
         raise BuildError(f"{spec.name}.fmu does not validate:\n  " + "\n  ".join(problems))
+    if "numba" in spec.requires:
+        try:
+            ship_compiled_kernels(partial, info)
+        except BuildError:
+            partial.unlink()
+            raise
     os.replace(partial, target)
     return target
+
+
+# Two steps of the FMU on its defaults: what makes numba compile every kernel a run uses.
+_WARM_UP = """
+import sys
+from fmpy import simulate_fmu
+simulate_fmu(sys.argv[1], stop_time=0.002, step_size=0.001, output_interval=0.001)
+"""
+
+
+def ship_compiled_kernels(fmu: Path, info: dict) -> int:
+    """Run ``fmu`` in a fresh interpreter so that numba compiles its kernels into a bundle cache, and
+    put the compiled files into the FMU beside the sources they came from; returns their number.
+
+    A first run elsewhere loads them instead of compiling for about 10 s, where numba's version,
+    Python's and the processor agree with the build's (numba compiles where they do not).
+    """
+    import subprocess
+
+    from modelkit.bundle import BUNDLE_DIR, CACHE_ENV
+
+    with tempfile.TemporaryDirectory(prefix="pantocat-kernels-") as tmp:
+        run = subprocess.run([sys.executable, "-c", _WARM_UP, str(fmu)], env={**os.environ, CACHE_ENV: tmp},
+                             capture_output=True, text=True)
+        if run.returncode != 0:
+            raise BuildError(f"running {fmu.name} to compile its kernels failed:\n{run.stderr[-3000:]}")
+        root = Path(tmp) / info["id"]
+        compiled = sorted(path for path in root.rglob("__pycache__/*") if path.suffix in (".nbi", ".nbc"))
+        with zipfile.ZipFile(fmu, "a", compression=zipfile.ZIP_DEFLATED) as zf:
+            for path in compiled:
+                zf.write(path, f"resources/{BUNDLE_DIR}/{path.relative_to(root).as_posix()}")
+    return len(compiled)
 
 
 def validate(path: Path) -> list[str]:
