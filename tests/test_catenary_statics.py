@@ -69,7 +69,7 @@ def test_dropper_lengths_are_symmetric_in_a_central_span_and_follow_the_messenge
     span = 5
     lengths = shape.dropper_lengths[9 * span: 9 * span + 9]
     assert np.allclose(lengths, lengths[::-1], atol=1e-4)
-    # Parabolic messenger sag under the wires' weight alone (en50318.md); clamps add a few cm.
+    # Parabolic messenger sag under the wires' weight alone (the reference case's figure); clamps add a few cm.
     x = np.array(p["geometry.dropper_positions_m"])
     w = (p["contact_wire.linear_mass_kg_per_m"] + p["messenger_wire.linear_mass_kg_per_m"]) * GRAVITY_M_PER_S2
     parabola = p["geometry.system_height_m"] - w * x * (60 - x) / (2 * p["messenger_wire.tension_N"])

@@ -1,6 +1,6 @@
 """EN 50318:2002 evaluation of a pantograph–catenary run: statistics and acceptance ranges.
 
-The rules (shared/reference/en50318.md): statistics over the two central spans
+The rules of EN 50318:2002: statistics over the two central spans
 only; the contact force low-pass filtered at 20 Hz (zero phase) before the
 mean, standard deviation and actual extremes; contact loss counted on the raw
 force; the uplift at the steady arms of the supports in the analysed section.
