@@ -13,10 +13,10 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 run: fmus
-	$(VENV)/bin/pantocat run scenarios/en50318_250kmh.ssd --out out/en50318_250kmh
+	$(VENV)/bin/pantocat run scenarios/en50318_250kmh.ssd --out out/en50318_250kmh --overwrite
 
 validate: $(VENV)/.installed
-	$(VENV)/bin/pantocat validate en50318 --out out/en50318 --json out/en50318/report.json
+	$(VENV)/bin/pantocat validate en50318 --out out/en50318 --overwrite --json out/en50318/report.json
 
 presag: $(VENV)/.installed
 	mkdir -p out

@@ -12,7 +12,6 @@ import catenary_fmu
 import pantocat.cli
 from catenary_fmu.parameters import default_parameters as catenary_defaults
 from pantocat.cli import main, speed_notes
-from pantocat.validation import ValidationInterrupted
 
 SMALL = ["--set", "catenary.geometry.n_spans=4"]
 
@@ -142,15 +141,20 @@ def test_validate_warns_loudly_above_the_wave_speed_but_runs(monkeypatch, capsys
     assert "WARNING" in err and "500 km/h" in err and "438 km/h" in err
 
 
-def test_ctrl_c_exits_130_and_names_the_files_kept(monkeypatch, tmp_path, capsys):
-    kept = tmp_path / "en50318_250kmh.csv"
+def test_ctrl_c_exits_130_writes_the_finished_runs_and_names_where(monkeypatch, tmp_path, capsys):
+    finished = {"speed_kmh": 250.0, "pass": True}
 
     def interrupted(*args, **kwargs):
-        raise ValidationInterrupted([{"speed_kmh": 250.0}], [kept])
+        error = KeyboardInterrupt()
+        error.report = {**fake_report(True), "runs": [finished], "complete": False,
+                        "reason": "interrupted (after 1 of 2 run(s))"}
+        raise error
     monkeypatch.setattr(pantocat.cli, "validate_en50318", interrupted)
-    assert main(["validate", "en50318", "--no-progress", "--out", str(tmp_path)]) == 130
+    report = tmp_path / "report.json"
+    assert main(["validate", "en50318", "--no-progress", "--out", str(tmp_path), "--json", str(report)]) == 130
     err = one_line_error(capsys)
-    assert "interrupted" in err and str(kept) in err and "1 of 2" in err
+    assert "interrupted" in err and str(tmp_path) in err and "1 of 2" in err
+    assert json.loads(report.read_text())["runs"] == [finished]
 
 
 def test_small_validation_run_writes_report_history_and_figures(tmp_path, capsys):

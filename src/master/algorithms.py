@@ -11,8 +11,8 @@
 
 The master holds inputs constant over a step (FMI 2.0 without input derivatives).
 
-An attempt that must be undone (an FMU answers fmi2Discard or fmi2Error, or the
-iteration does not converge) rolls every FMU back to the step start with
+An attempt that must be undone (an FMU answers fmi2Discard or fmi2Error, gives NaN or
+±Inf for a coupling output, or the iteration does not converge) rolls every FMU back to the step start with
 ``fmi2SetFMUstate`` (from the last checkpoint, replaying the steps since, see
 :class:`Algorithm`) and raises :class:`Rejected`; the caller (``simulation``)
 chooses a smaller step. A fmi2Fatal, or any failure when the FMUs cannot roll
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from operator import itemgetter, mul
 from typing import Any, Collection, Sequence
 
-from .errors import FMUError, SimulationError
+from .errors import FMUError, NonFiniteValueError, SimulationError
 from .fmi2 import Slave
 
 
@@ -81,6 +81,7 @@ class Coupling:
                        for t, (_r, idx) in self._targets.items()}
         self._transform = [link.type == "Real" and (link.factor != 1.0 or link.offset != 0.0)
                            for link in self.links]
+        self._real = [link.type == "Real" for link in self.links]
         self._unknown = set(self._targets)  # targets whose inputs may differ from ``values``
 
     def refs_including(self, slave: int, names: Sequence[str]):
@@ -106,14 +107,18 @@ class Coupling:
 
     def read(self, sources: Sequence[int] | None = None, others: Sequence | None = None) -> list:
         """Candidate input values from the current outputs of ``sources`` (all); the other
-        links take ``others`` (default: the values last written)."""
+        links take ``others`` (default: the values last written). A Real output that is NaN
+        or ±Inf raises :class:`NonFiniteValueError` (NaN would even pass the convergence test)."""
         out = list(self.values if others is None else others)
-        transform = self._transform
+        transform, real = self._transform, self._real
         for s in (self._sources if sources is None else sources):
             refs, pairs = self._sources[s]
             current = self.slaves[s].getValues(refs)
             for i, pos in pairs:
                 out[i] = current[pos]
+                if real[i] and not math.isfinite(out[i]):
+                    slave = self.slaves[s]
+                    raise NonFiniteValueError(slave.name, self.links[i].source_variable, out[i], slave.time)
                 if transform[i]:
                     link = self.links[i]
                     out[i] = link.factor * out[i] + link.offset
@@ -252,6 +257,9 @@ class Algorithm:
         except Rejected:
             self.rewind(t, inputs)
             raise
+        except NonFiniteValueError as err:
+            self.rewind(t, inputs)
+            raise Rejected(f"{err} (h={h:.6g})", component=err.component, error=err) from None
         except FMUError as err:
             if not err.recoverable:
                 if err.status == 4:  # fmi2Fatal: no more calls to it
@@ -439,7 +447,9 @@ class Iterated(Algorithm):
         """Set the extrapolated entries of ``u`` (the inputs at ``t``) to their Lagrange
         extrapolation at ``target`` through the accepted values at the points in the history."""
         times, spacings = self.history_times, self.spacings
-        if not times or times[-1] != t:  # the first step, or the run was not stepped from here
+        # the first step, or the run was not stepped from here (the caller may have rounded t + h
+        # to its grid: that is the same point)
+        if not times or abs(times[-1] - t) > 1e-9 * (target - t):
             times.clear()
             spacings.clear()
             for column in self.history_values:

@@ -15,6 +15,7 @@
   ``SimulationError``          the run failed; carries ``component``, ``time`` and ``summary``
     ``FMUError``                an FMI call failed (``function``, ``status``)
     ``StepSizeError``           a step could not be taken even at the minimum step size
+    ``NonFiniteValueError``     an FMU gave NaN or ±Inf for a coupling variable (``variable``)
 
 Every ``ScenarioError`` keeps ``file``, ``element`` and ``name`` as attributes; the
 message starts with the file and the element, e.g.
@@ -122,3 +123,13 @@ class FMUError(SimulationError):
 
 class StepSizeError(SimulationError):
     """A communication step failed at the minimum step size."""
+
+
+class NonFiniteValueError(SimulationError):
+    """An FMU's coupling output is NaN or ±Inf: the step that gave it is rejected."""
+
+    def __init__(self, component: str, variable: str, value: float, time: float | None):
+        self.variable = variable
+        where = f" at t={time:.9g}" if time is not None else ""
+        super().__init__(f"component '{component}': coupling output '{variable}' is {value!r}{where}",
+                         component=component, time=time)

@@ -6,8 +6,10 @@ Method names are the standard's (``instantiate``, ``setupExperiment``, ``doStep`
 - a failing call raises :class:`~master.errors.FMUError` naming the component, the
   function, the communication point and the FMU's last log message (fmpy's
   ``FMICallException`` only knows the status);
-- the FMU's log messages go to the Python logger ``master.fmi2`` (and are kept for
-  error messages);
+- the FMU's log messages go to the Python logger ``master.fmi2``, labelled with the
+  instance that sent them (and are kept for its error messages);
+- a SIGINT/SIGTERM during an FMI call is delivered when the call returns
+  (:mod:`master.signals`);
 - access by variable name, and :class:`Refs` (value references grouped by type)
   for the per-step exchange.
 """
@@ -15,11 +17,13 @@ from __future__ import annotations
 
 import atexit
 import hashlib
+import itertools
 import logging
 import shutil
 import tempfile
+import weakref
 from collections import deque
-from ctypes import byref
+from ctypes import byref, c_void_p
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
@@ -31,6 +35,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 
 from .archive import extract
 from .errors import FMUError, UnknownVariableError
+from .signals import fmi_call
 
 log = logging.getLogger("master.fmi2")
 
@@ -43,6 +48,28 @@ except Exception:  # pragma: no cover - fmpy without its logging library
 # reason of a rejected step): logged at INFO, not to stderr by default
 _LEVELS = {0: logging.DEBUG, 1: logging.WARNING, 2: logging.INFO, 3: logging.INFO,
            4: logging.INFO, 5: logging.DEBUG}
+
+
+def _dispatch_log(env, instance, status, category, message):
+    """The one logger callback of the process: passes a message to the Slave that sent it.
+
+    fmpy's logger proxy (it formats the printf-style message) keeps a single, process-wide
+    callback: whatever each instance registers, the last one registered receives every
+    message. So every instance registers this one, with its own componentEnvironment
+    (an id) by which the message finds its Slave.
+    """
+    slave = _slaves_by_environment.get(env or 0)
+    if slave is not None:
+        slave._logger(status, category, message)
+    else:  # pragma: no cover - an FMU that does not pass its componentEnvironment back
+        text = message.decode("utf-8", "replace") if message else ""
+        name = instance.decode("utf-8", "replace") if instance else "?"
+        log.log(_LEVELS.get(status, logging.INFO), "[%s] %s", name, text)
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)  # kept alive: the proxy may call it at any time
+_slaves_by_environment: "weakref.WeakValueDictionary[int, Slave]" = weakref.WeakValueDictionary()
+_environment_ids = itertools.count(1)
 
 
 _cache: dict[tuple[str, int], Path] = {}
@@ -161,7 +188,7 @@ class Slave:
             self._last_read = None
         mark = self._count
         try:
-            return method(*args)
+            return fmi_call(method, *args)
         except FMICallException as err:
             new = min(self._count - mark, 3)
             news = list(self.messages)[-new:] if new else []
@@ -170,12 +197,12 @@ class Slave:
             error.terminated = False
             if err.status == 2:  # fmi2Discard: does the slave also ask to terminate?
                 try:
-                    error.terminated = bool(self._fmu.getBooleanStatus(fmi2Terminated))
+                    error.terminated = bool(fmi_call(self._fmu.getBooleanStatus, fmi2Terminated))
                 except FMICallException:
                     pass
             raise error from None
 
-    def _logger(self, env, instance, status, category, message):
+    def _logger(self, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
         cat = category.decode("utf-8", "replace") if category else ""
         self.messages.append((status, cat, text))
@@ -183,15 +210,18 @@ class Slave:
         log.log(_LEVELS.get(status, logging.INFO), "[%s] %s", self.name, text)
 
     def instantiate(self, visible: bool = False, loggingOn: bool = True) -> None:
+        environment = next(_environment_ids)
+        _slaves_by_environment[environment] = self
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        callbacks.logger = _LOGGER
+        callbacks.componentEnvironment = c_void_p(environment)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         if addLoggerProxy is not None:
             addLoggerProxy(byref(callbacks))
         self._callbacks = callbacks  # keep alive while the FMU may call back
         try:
-            self._fmu.instantiate(visible=visible, callbacks=callbacks, loggingOn=loggingOn)
+            fmi_call(self._fmu.instantiate, visible, callbacks, loggingOn)
         except Exception as err:
             raise FMUError(self.name, "fmi2Instantiate", 3, detail=str(err)) from None
         self._instantiated = True
@@ -239,7 +269,7 @@ class Slave:
         library is loaded once per process however many runs use it."""
         if self._instantiated:
             self._instantiated = False
-            self._fmu.fmi2FreeInstance(self._fmu.component)
+            fmi_call(self._fmu.fmi2FreeInstance, self._fmu.component)
             self._fmu.component = None
 
     # -- values ----------------------------------------------------------------

@@ -1,6 +1,9 @@
 """The run: scenario -> instantiate -> initialize -> iterate steps -> results.
 
-:func:`simulate` is the whole of it; each stage is a small function below.
+:func:`simulate` is the whole of it; each stage is a small function below. While it
+runs, a SIGINT/SIGTERM arriving during an FMI call is delivered when the call returns
+(:mod:`master.signals`): the run stops in the master's code, as after any other
+exception, with the rows so far in the sink and every instance freed.
 """
 from __future__ import annotations
 
@@ -15,6 +18,7 @@ from .errors import (FMUError, InvalidScenarioError, SettingsError, SimulationEr
                      StepSizeError, UnknownParameterError)
 from .fmi2 import Slave, discard_cached
 from .results import Summary, as_sink
+from .signals import holding_signals
 from .ssp import (MasterSettings, Scenario, check_settings, coerce, read_scenario,
                   settable)
 
@@ -46,7 +50,11 @@ def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
             return simulate(owned, stop_time, start_time=start_time,
                             parameter_overrides=parameter_overrides, settings=settings,
                             sink=sink, progress=progress)
+    with holding_signals():
+        return _simulate(scenario, stop_time, start_time, parameter_overrides, settings, sink, progress)
 
+
+def _simulate(scenario: Scenario, stop_time, start_time, parameter_overrides, settings, sink, progress) -> Summary:
     settings, start, stop = settings_for_run(scenario, settings, start_time, stop_time)
     parameters, system_values = parameters_for_run(scenario, parameter_overrides)
     sink_obj = as_sink(sink)
@@ -95,12 +103,14 @@ def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
             err.summary = summary
         raise
     finally:
-        if algorithm is not None:
-            summary.replayed_steps = algorithm.replayed_steps
-            algorithm.close(skip=fatal)
-        terminate(slaves, fatal)
-        summary.wall_time_s = _time.perf_counter() - wall
-        sink_obj.close(summary)
+        try:  # (an interrupt here must not keep the sink from being closed)
+            if algorithm is not None:
+                summary.replayed_steps = algorithm.replayed_steps
+                algorithm.close(skip=fatal)
+            terminate(slaves, fatal)
+        finally:
+            summary.wall_time_s = _time.perf_counter() - wall
+            sink_obj.close(summary)
 
 
 # --------------------------------------------------------------------------- stages
@@ -376,9 +386,13 @@ def iterate_steps(algorithm, settings: MasterSettings, start: float, stop: float
     A rejected step is retried with half the step (not below ``min_step_size``); after
     an accepted step the step grows by ``step_growth`` up to ``max_step_size``. A step
     rejected at the minimum step size ends the run with :class:`StepSizeError`.
+
+    A communication point that lies on the grid start + n·step_size is computed as
+    that product, not as a running sum of steps (which drifts: 1.0000000000000007).
     """
     h = settings.step_size
     hmin, hmax, growth = settings.min_step_size, settings.max_step_size, settings.step_growth
+    grid = settings.step_size
     t = start
     while t < stop:
         h_try = min(h, stop - t)
@@ -395,7 +409,13 @@ def iterate_steps(algorithm, settings: MasterSettings, start: float, stop: float
                     f"{hmin:.6g}: {rej.reason}", component=rej.component, time=t) from rej.error
             h = max(h_try / 2, hmin)
             continue
-        t = stop if last else t + h_try
+        if last:
+            t = stop
+        else:
+            t += h_try
+            n = round((t - start) / grid)
+            if abs(t - (start + n * grid)) <= 1e-9 * grid:
+                t = start + n * grid
         accepted(t, h_try, iterations)
         h = min(h * growth, hmax)
 

@@ -612,6 +612,9 @@ def _read_component(r: _Reader, elem: ET.Element, base: Path):
         raise InvalidScenarioError("no source attribute", file=r.ssd_name, element=where,
                                    name=name)
     fmu = r.resolve(source, base, where)
+    if fmu.is_dir():
+        raise MissingFileError(f"FMU '{source}' is a folder, not an .fmu file ({r.show(fmu)})",
+                               file=r.ssd_name, element=where, name=source)
     if not fmu.is_file():
         raise MissingFileError(f"FMU '{source}' not found (looked for {r.show(fmu)})",
                                file=r.ssd_name, element=where, name=source)

@@ -1,4 +1,4 @@
 """``python -m pantocat``: the same command line as the ``pantocat`` script."""
-from .cli import main
+from .launch import main
 
 raise SystemExit(main())

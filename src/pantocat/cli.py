@@ -1,15 +1,18 @@
 """The ``pantocat`` command line.
 
-    pantocat run SCENARIO [--out DIR] [--set COMPONENT.PARAMETER=VALUE ...] [--setting NAME=VALUE ...]
-                 [--stop-time S] [--no-progress]
-    pantocat validate en50318 [--speed KMH ...] [--json FILE] [--out DIR] [--set NAME=VALUE ...] [--via fmu]
+    pantocat run SCENARIO [--out DIR] [--overwrite] [--set COMPONENT.PARAMETER=VALUE ...]
+                 [--setting NAME=VALUE ...] [--stop-time S] [--no-progress]
+    pantocat validate en50318 [--speed KMH ...] [--json FILE] [--out DIR] [--overwrite] [--set NAME=VALUE ...]
+                 [--via fmu]
     pantocat catenary presag [--json FILE] [--set NAME=VALUE ...]
     pantocat study sensitivity [--speed KMH ...] [--json FILE] [--markdown FILE] [--set NAME=VALUE ...]
 
 ``--set`` names carry the model as a prefix: ``catenary.contact_wire.tension_N=18000``,
-``pantograph.uplift.static_force_N=110``. Exit codes: 0 success (validation
-passed), 1 validation failed or judged nothing, 2 unusable input (the message
-names it), 130 interrupted.
+``pantograph.uplift.static_force_N=110``. Output folders (``--out``) follow
+:mod:`pantocat.outputs`. Exit statuses (the README's table, one constant each below):
+0 done (every EN 50318 verdict given passed), 1 done but not passed (a verdict FAIL,
+validate: no verdict at all) or a simulation that failed after its first step,
+2 unusable input (the message names it), 130 SIGINT, 143 SIGTERM, 141 broken pipe.
 
 >>> main(["catenary", "presag", "--set", "catenary.nope=1"])
 2
@@ -29,17 +32,21 @@ from catenary_fmu.statics import ShapeFindingError
 from master import MasterError, ScenarioError
 from modelkit.parameters import parse_assignment
 
-from . import __version__
+from . import __version__, models
 from .cosim import run_scenario
 from .en50318 import analysed_section
+from .interrupts import exit_status, handling_signals
 from .models import parameters_with_overrides
-from .standalone import wave_speed_m_per_s
+from .outputs import OutputFolder
 from .studies import SENSITIVITY, format_markdown, run_variation
-from .validation import CASE, ValidationInterrupted, format_table, validate_en50318
+from .validation import CASE, format_table, validate_en50318
 
 DEFAULT_SPEEDS_KMH = (250.0, 300.0)
-# Design practice keeps the running speed below this share of the contact-wire wave speed.
-DESIGN_SHARE_OF_WAVE_SPEED = 0.7
+
+EXIT_DONE = 0
+EXIT_NOT_PASSED = 1       # an EN 50318 verdict FAIL, no verdict (validate), or a run that failed mid-way
+EXIT_UNUSABLE_INPUT = 2   # options, parameters, scenario, archives, output folder; an FMU refusing before step 1
+EXIT_BROKEN_PIPE = 141    # (SIGINT 130 and SIGTERM 143: interrupts.exit_status)
 
 
 class UsageError(Exception):
@@ -62,24 +69,13 @@ def positive_speed(text: str) -> float:
 
 
 def speed_notes(speed_kmh: float, catenary_params) -> list[str]:
-    """Warnings for a speed near or beyond the contact-wire wave speed."""
-    wave_kmh = 3.6 * wave_speed_m_per_s(catenary_params)
-    if speed_kmh >= wave_kmh:
-        return [f"WARNING: {speed_kmh:g} km/h is AT OR ABOVE the contact-wire wave speed of {wave_kmh:.0f} km/h: "
-                "the wire cannot carry the pantograph's disturbance ahead of it; expect non-physical results"]
-    if speed_kmh > DESIGN_SHARE_OF_WAVE_SPEED * wave_kmh:
-        return [f"note: {speed_kmh:g} km/h is above {DESIGN_SHARE_OF_WAVE_SPEED:.0%} of the contact-wire wave "
-                f"speed of {wave_kmh:.0f} km/h (the usual design limit, {DESIGN_SHARE_OF_WAVE_SPEED * wave_kmh:.0f} km/h)"]
-    return []
+    """Warnings for a speed near or beyond the wave speed of ``catenary_params``' contact wire."""
+    return models.speed_notes(speed_kmh, catenary_params["contact_wire.tension_N"],
+                              catenary_params["contact_wire.linear_mass_kg_per_m"])
 
 
-def prepare_out_dir(path: Path) -> None:
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise UsageError(f"--out {path}: cannot create the directory ({err.strerror})") from None
-    if not os.access(path, os.W_OK):
-        raise UsageError(f"--out {path}: the directory is not writable")
+def say(text: str) -> None:
+    print(text, file=sys.stderr)
 
 
 def check_json_target(path: Path) -> None:
@@ -106,28 +102,44 @@ def run_validate_en50318(args) -> int:
     check_consistency(params["catenary"])
     # Fails for a catenary too short to evaluate, before any run rather than after the first.
     analysed_section(params["catenary"]["geometry.n_spans"], params["catenary"]["geometry.span_length_m"])
+    folder = None
     if args.out is not None:
-        prepare_out_dir(args.out)
+        folder = OutputFolder(args.out, "validate en50318", overwrite=args.overwrite)
     if args.json is not None:
         check_json_target(args.json)
+        if folder is not None and args.json.resolve().parent == folder.path.resolve():
+            folder.file(args.json.name)  # the report is one of this validation's files
     speeds = list(dict.fromkeys(args.speed or DEFAULT_SPEEDS_KMH))
     for speed in speeds:
         for note in speed_notes(speed, params["catenary"]):
-            print(note, file=sys.stderr)
+            say(note)
     try:
-        report = validate_en50318(params["catenary"], params["pantograph"], speeds, out_dir=args.out,
+        report = validate_en50318(params["catenary"], params["pantograph"], speeds, out_dir=folder,
                                   progress=not args.no_progress, via=args.via, assignments=args.set)
-    except ValidationInterrupted as interrupted:
-        kept = ", ".join(str(path) for path in interrupted.files) or "no files"
-        print(f"pantocat: interrupted after {len(interrupted.finished_runs)} of {len(speeds)} run(s); kept {kept}",
-              file=sys.stderr)
-        return 130
+    except (MasterError, KeyboardInterrupt) as err:
+        partial = getattr(err, "report", None)
+        if partial is None:  # refused before the first run (the output folder)
+            raise
+        if args.json is not None:
+            write_json(args.json, partial)
+        kept = [str(path) for path in (args.out, args.json) if path is not None]
+        say(f"pantocat: {'' if isinstance(err, KeyboardInterrupt) else 'error: '}{partial['reason']}"
+            + (f"; finished runs in {' and '.join(kept)}" if partial["runs"] and kept else ""))
+        if isinstance(err, KeyboardInterrupt):
+            return exit_status(err)
+        return EXIT_UNUSABLE_INPUT if refused_before_stepping(err) and not partial["runs"] else EXIT_NOT_PASSED
     print(format_table(report))
     if args.json is not None:
         write_json(args.json, report)
     if args.out is not None:
         print(f"histories and figures in {args.out}")
-    return 0 if report["pass"] is True else 1
+    return EXIT_DONE if report["pass"] is True else EXIT_NOT_PASSED
+
+
+def refused_before_stepping(err: MasterError) -> bool:
+    """A scenario the master refused, or a run that failed before its first step: unusable input."""
+    summary = getattr(err, "summary", None)
+    return isinstance(err, ScenarioError) or summary is None or summary.steps == 0
 
 
 def central_span_presag(catenary_params) -> dict:
@@ -156,7 +168,7 @@ def run_catenary_presag(args) -> int:
     print(f"max pre-sag error {presag['max_presag_error_mm']:.4f} mm after {presag['iterations']} iteration(s)")
     if args.json is not None:
         write_json(args.json, presag)
-    return 0
+    return EXIT_DONE
 
 
 def run_scenario_command(args) -> int:
@@ -171,21 +183,23 @@ def run_scenario_command(args) -> int:
             raise UsageError(f"--setting expects NAME=VALUE, got {text!r}")
         settings[name.strip()] = value.strip()
     if args.stop_time is not None and not (math.isfinite(args.stop_time) and args.stop_time > 0):
-        raise UsageError(f"--stop-time must be a positive number of seconds (got {args.stop_time})")
+        raise UsageError(f"--stop-time must be a finite, positive number of seconds (got {args.stop_time})")
     out = args.out if args.out is not None else Path("out") / args.scenario.stem
     try:
         report = run_scenario(args.scenario, out, overrides, stop_time=args.stop_time,
-                              progress=not args.no_progress, settings=settings)
-    except MasterError as err:
-        summary = getattr(err, "summary", None)
-        stepped = summary is not None and summary.steps > 0
-        kept = f"; results so far in {out} (summary.json: incomplete)" if stepped else ""
-        print(f"pantocat: error: {err}{kept}", file=sys.stderr)
-        # Refused before the first step (a scenario, or FMU parameters, it cannot use): unusable input.
-        return 2 if isinstance(err, ScenarioError) or not stepped else 1
-    except KeyboardInterrupt:
-        print(f"pantocat: interrupted; results so far in {out} (summary.json: incomplete)", file=sys.stderr)
-        return 130
+                              progress=not args.no_progress, settings=settings, overwrite=args.overwrite,
+                              notify=say)
+    except (MasterError, KeyboardInterrupt) as err:
+        summary = getattr(err, "run_summary", None)
+        if summary is None:  # refused before the run (the output folder)
+            raise
+        rows = "results so far" if summary.get("steps") else "what was done"
+        kept = f"; {rows} in {out} (summary.json: {summary['status']})"
+        if isinstance(err, KeyboardInterrupt):
+            say(f"pantocat: {summary['reason']}{kept}")
+            return exit_status(err)
+        say(f"pantocat: error: {err}{kept}")
+        return EXIT_UNUSABLE_INPUT if refused_before_stepping(err) else EXIT_NOT_PASSED
     iterations = report["iterations_per_step"]
     print(f"{report['steps']} steps to t = {report['end_time']:g} s in {report['wall_time_s']:.1f} s "
           f"(real-time factor {report['wall_time_s'] / max(report['end_time'] - report['start_time'], 1e-12):.2f}), "
@@ -195,8 +209,10 @@ def run_scenario_command(args) -> int:
     if evaluation and "statistics" in evaluation:
         print(format_table({"case": CASE, "runs": [{"speed_kmh": report["speed_kmh"], **evaluation}],
                             "pass": evaluation["pass"]}))
+    elif evaluation:
+        print(f"no EN 50318 evaluation: {evaluation['why']}")
     print(f"results in {out}")
-    return 0
+    return EXIT_NOT_PASSED if evaluation and evaluation.get("pass") is False else EXIT_DONE
 
 
 def run_study_sensitivity(args) -> int:
@@ -212,10 +228,13 @@ def run_study_sensitivity(args) -> int:
                 rows.append(run_variation(variation, speed, args.set))
                 if not args.no_progress:
                     print(f"  {variation.label} at {speed:g} km/h done", file=sys.stderr)
-    except KeyboardInterrupt:
-        print(f"pantocat: interrupted after {len(rows)} run(s)", file=sys.stderr)
+    except KeyboardInterrupt as interrupt:
+        say(f"pantocat: {interrupt or 'interrupted'} after {len(rows)} run(s)")
         if not rows:
-            return 130
+            return exit_status(interrupt)
+        status = exit_status(interrupt)
+    else:
+        status = EXIT_DONE
     table = format_markdown(rows)
     print(table)
     if args.json is not None:
@@ -225,7 +244,7 @@ def run_study_sensitivity(args) -> int:
             args.markdown.write_text(table + "\n", encoding="utf-8")
         except OSError as err:
             raise UsageError(f"--markdown {args.markdown}: cannot write ({err.strerror})") from None
-    return 0 if len(rows) == len(SENSITIVITY) * len(speeds) else 130
+    return status
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -238,6 +257,10 @@ def build_parser() -> argparse.ArgumentParser:
                          help="override a parameter, e.g. catenary.contact_wire.tension_N=18000 "
                               "or pantograph.uplift.static_force_N=110 (repeatable)")
 
+    def add_overwrite(sub):
+        sub.add_argument("--overwrite", action="store_true",
+                         help="use an --out folder that holds an earlier run (its files are removed first)")
+
     def add_speed(sub):
         sub.add_argument("--speed", action="append", type=positive_speed, metavar="KMH",
                          help="running speed in km/h (repeatable; default 250 and 300)")
@@ -248,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_speed(en50318)
     en50318.add_argument("--json", type=Path, metavar="FILE", help="write the report as JSON")
     en50318.add_argument("--out", type=Path, metavar="DIR", help="write histories (CSV) and figures (PNG) here")
+    add_overwrite(en50318)
     add_set(en50318)
     en50318.add_argument("--via", choices=("standalone", "fmu"), default="standalone",
                          help="the strongly coupled standalone solver (default), or the FMUs through the "
@@ -258,6 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run an SSP scenario (.ssd or .ssp) with the co-simulation master")
     run.add_argument("scenario", type=Path, metavar="SCENARIO")
     run.add_argument("--out", type=Path, metavar="DIR", help="results.csv, summary.json and plots (default out/<scenario>)")
+    add_overwrite(run)
     run.add_argument("--set", action="append", default=[], metavar="COMPONENT.PARAMETER=VALUE",
                      help="override an FMU parameter, e.g. Catenary.contact_wire.tension_N=18000 (repeatable)")
     run.add_argument("--setting", action="append", default=[], metavar="NAME=VALUE",
@@ -288,16 +313,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    try:
-        args = build_parser().parse_args(argv)
-        return args.handler(args)
-    except (UsageError, ValueError, ShapeFindingError) as err:
-        # ParameterError is a ValueError; the model raises ValueError for non-physical input.
-        print(f"pantocat: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("pantocat: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # the reader of our output went away (e.g. `| head`): stop quietly
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
+    with handling_signals():
+        try:
+            args = build_parser().parse_args(argv)
+            return args.handler(args)
+        except (UsageError, ValueError, ShapeFindingError, ScenarioError) as err:
+            # ParameterError and OutputFolderError are ValueErrors; the model raises ValueError for
+            # non-physical input.
+            say(f"pantocat: error: {err}")
+            return EXIT_UNUSABLE_INPUT
+        except KeyboardInterrupt as interrupt:
+            say(f"pantocat: {interrupt or 'interrupted'}")
+            return exit_status(interrupt)
+        except BrokenPipeError:  # the reader of our output went away (e.g. `| head`): stop quietly
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return EXIT_BROKEN_PIPE

@@ -8,17 +8,23 @@ and evaluates the recorded contact force and support uplift as
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pandas as pd
 
 import master
 
+from .en50318 import SECTION_SLACK_M, analysed_section
+from .models import speed_notes, validity_warnings
+from .outputs import OutputFolder
+
 CATENARY_MODEL, PANTOGRAPH_MODEL = "Catenary", "Pantograph"
+# Fields of the master's summary that the run's summary.json states in its own terms (status, reason).
+_RESTATED = ("complete", "error")
 
 
 @dataclass
@@ -75,52 +81,141 @@ def evaluation_input(scenario, results_csv: Path, overrides: dict) -> CosimResul
                        support_positions_m=span * np.arange(n_spans + 1))
 
 
-def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = None,
-                 stop_time: float | None = None, progress: bool = True, settings: dict | None = None) -> dict:
-    """Run ``scenario_path`` with the master, writing results.csv, summary.json and plots to ``out_dir``.
+def speed_warnings(scenario, overrides: dict) -> list[str]:
+    """The wave-speed notes for a pantograph–catenary scenario's speed (as ``validate`` gives them)."""
+    catenary = component_of_model(scenario, CATENARY_MODEL)
+    pantograph = component_of_model(scenario, PANTOGRAPH_MODEL)
+    if catenary is None or pantograph is None:
+        return []
+    return speed_notes(float(parameter_value(scenario, pantograph, "run.speed_kmh", overrides)),
+                       float(parameter_value(scenario, catenary, "contact_wire.tension_N", overrides)),
+                       float(parameter_value(scenario, catenary, "contact_wire.linear_mass_kg_per_m", overrides)))
 
-    results.csv is written as the run goes; if the run fails or is interrupted,
-    summary.json says ``"complete": false`` and the exception propagates (with
-    ``.summary``). Returns the summary, with the EN 50318 statistics for a
-    pantograph–catenary run. ``settings``: changes to the scenario's master settings
-    (SSD annotation attribute names, e.g. ``{"absoluteTolerance": 1e-8}``).
+
+def result_warnings(scenario, results_csv: Path, overrides: dict) -> list[str]:
+    """Warnings for recorded results outside the catenary model's validity (see models.validity_warnings)."""
+    catenary = component_of_model(scenario, CATENARY_MODEL)
+    if catenary is None:
+        return []
+    column = f"{catenary.name}.uplift_m"
+    uplift = pd.read_csv(results_csv, usecols=lambda name: name == column)
+    if column not in uplift:
+        return []
+    return validity_warnings(float(uplift[column].abs().max()),
+                             float(parameter_value(scenario, catenary, "geometry.system_height_m", overrides)))
+
+
+def evaluate(scenario, folder: OutputFolder, report: dict, overrides: dict) -> list[str]:
+    """Add the EN 50318 evaluation (and its plots) and the validity warnings of the results to
+    ``report``; return those warnings.
+
+    A run that ended early (failed, or stopped by --stop-time) is evaluated if it covered the
+    analysed section; otherwise the report says why not.
     """
     from . import plots
     from .validation import verdicts
 
+    results_csv = folder.path / "results.csv"
+    notes = result_warnings(scenario, results_csv, overrides)
+    report["warnings"] = report.get("warnings", []) + notes
+    evaluated = evaluation_input(scenario, results_csv, overrides)
+    if evaluated is None:
+        return notes
+    pantograph = component_of_model(scenario, PANTOGRAPH_MODEL)
+    speed = float(parameter_value(scenario, pantograph, "run.speed_kmh", overrides))
+    report["speed_kmh"] = speed
+    x0, x1 = analysed_section(evaluated.n_spans, evaluated.span_length_m)
+    reached_m = float(evaluated.history["position_m"].max())
+    if reached_m < x1 - SECTION_SLACK_M:
+        report["en50318"] = {"evaluated": False,
+                             "why": f"the run ended at {reached_m:.1f} m, before the end of the analysed section "
+                                    f"{x0:g}–{x1:g} m"}
+        return notes
+    report["en50318"] = verdicts(evaluated, speed)
+    folder.write("contact_force.png", lambda path: plots.plot_contact_force(evaluated, path, speed))
+    folder.write("support_uplift.png", lambda path: plots.plot_support_uplift(evaluated, path))
+    return notes
+
+
+def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = None,
+                 stop_time: float | None = None, progress: bool = True, settings: dict | None = None, *,
+                 overwrite: bool = False, notify: Callable[[str], None] | None = None) -> dict:
+    """Run ``scenario_path`` with the master, writing results.csv, summary.json and plots to ``out_dir``.
+
+    ``out_dir`` follows the output-folder policy (:mod:`pantocat.outputs`; ``overwrite``
+    allows a folder holding an earlier run). results.csv is written as the run goes.
+    Returns the summary (also in summary.json), with the EN 50318 statistics for a
+    pantograph–catenary run that covered the analysed section, and ``warnings``
+    (a speed near the wave speed, results outside the model's validity), each also
+    passed to ``notify`` as it is found.
+
+    A failure or an interrupt propagates, with summary.json saying ``"status":
+    "failed"`` or ``"interrupted"`` and the ``reason``; the exception carries that
+    summary as ``run_summary`` (a master error also the master's ``summary``). A run that
+    failed after covering the analysed section is still evaluated.
+    ``settings``: changes to the scenario's master settings (SSD annotation attribute
+    names, e.g. ``{"absoluteTolerance": 1e-8}``).
+    """
     overrides = dict(overrides or {})
-    out_dir.mkdir(parents=True, exist_ok=True)
-    results_csv, summary_json = out_dir / "results.csv", out_dir / "summary.json"
-    with master.read_scenario(scenario_path) as scenario:
-        bar = None
-        if progress:
-            from tqdm import tqdm
-            bar = tqdm(total=1.0, unit="", bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s simulated [{elapsed}]",
-                       desc=Path(scenario_path).name, leave=False)
-
-        def advance(t, stop):
-            bar.total = stop
-            bar.update(t - bar.n)  # tqdm redraws at most every 0.1 s
-
-        sink = master.CSVWriter(results_csv, flush_every=200, summary_path=summary_json)
-        try:
-            summary = master.simulate(scenario, stop_time, parameter_overrides=overrides, settings=settings,
-                                      sink=sink, progress=advance if bar else None)
-        finally:
-            if bar is not None:
-                bar.close()
-        report = summary.to_dict()
-        evaluated = evaluation_input(scenario, results_csv, overrides)
-        if evaluated is not None:
-            pantograph = component_of_model(scenario, PANTOGRAPH_MODEL)
-            speed = float(parameter_value(scenario, pantograph, "run.speed_kmh", overrides))
-            report["speed_kmh"] = speed
+    notify = notify or (lambda text: None)
+    folder = OutputFolder(out_dir, "run", overwrite=overwrite)
+    report = folder.summary
+    report.update(scenario=str(scenario_path), warnings=[])
+    stage = "reading the scenario"
+    try:
+        with master.read_scenario(scenario_path) as scenario:
+            report["warnings"] = speed_warnings(scenario, overrides)
+            for warning in report["warnings"]:
+                notify(warning)
+            folder.save()
+            stage = "running"
             try:
-                report["en50318"] = verdicts(evaluated, speed)
-            except ValueError as err:  # a run too short to reach the analysed section
-                report["en50318"] = {"evaluated": False, "why": str(err)}
-            else:
-                plots.plot_contact_force(evaluated, out_dir / "contact_force.png", speed)
-                plots.plot_support_uplift(evaluated, out_dir / "support_uplift.png")
-        summary_json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
-    return report
+                summary = _simulate(scenario, folder.file("results.csv"), overrides, stop_time, settings, progress)
+            except master.SimulationError as err:
+                if err.summary is not None and err.summary.steps > 0:
+                    _take_master_summary(report, err.summary)
+                    stage = "evaluating what was computed"
+                    for warning in evaluate(scenario, folder, report, overrides):
+                        notify(warning)
+                raise
+            _take_master_summary(report, summary)
+            stage = "evaluating and writing the results"
+            for warning in evaluate(scenario, folder, report, overrides):
+                notify(warning)
+        folder.finish("complete")
+        return report
+    except BaseException as err:
+        summary = getattr(err, "summary", None)
+        if stage == "running" and summary is not None:
+            _take_master_summary(report, summary)
+            stage = "initializing" if summary.steps == 0 else f"stepping (t = {summary.end_time:.6g} s)"
+        if isinstance(err, KeyboardInterrupt):
+            folder.finish("interrupted", f"{err or 'interrupted'} while {stage}")
+        else:
+            folder.finish("failed", str(err))
+        err.run_summary = report
+        raise
+
+
+def _simulate(scenario, results_csv: Path, overrides, stop_time, settings, progress: bool):
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=1.0, unit="", bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s simulated [{elapsed}]",
+                   desc=Path(scenario.path).name, leave=False)
+
+    def advance(t, stop):
+        bar.total = stop
+        bar.update(t - bar.n)  # tqdm redraws at most every 0.1 s
+
+    try:
+        return master.simulate(scenario, stop_time, parameter_overrides=overrides, settings=settings,
+                               sink=master.CSVWriter(results_csv, flush_every=200),
+                               progress=advance if bar else None)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _take_master_summary(report: dict, summary) -> None:
+    report.update({key: value for key, value in summary.to_dict().items() if key not in _RESTATED})

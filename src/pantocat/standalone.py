@@ -38,10 +38,6 @@ def support_column(i: int) -> str:
     return f"uplift_support_{i}_m"
 
 
-def wave_speed_m_per_s(catenary_params) -> float:
-    return float(np.sqrt(catenary_params["contact_wire.tension_N"] / catenary_params["contact_wire.linear_mass_kg_per_m"]))
-
-
 def static_contact(catenary, pantograph: LumpedPantograph, x_track: float):
     """Catenary and pantograph in static contact at ``x_track``: (force, catenary displacement, pantograph q)."""
     dofs, shape = catenary.contact_interpolation(x_track)

@@ -2,7 +2,7 @@
 
 The report is plain JSON-ready data::
 
-    {"case": "EN 50318:2002", "pass": bool | None,
+    {"case": "EN 50318:2002", "pass": bool | None, "complete": bool, "reason": str | None,
      "runs": [{"speed_kmh", "via", "wall_time_s", "simulated_time_s",
                "statistics": {quantity: value}, "ranges": {quantity: [lo, hi]} | None,
                "checks": {quantity: bool} | None, "pass": bool | None}]}
@@ -13,7 +13,8 @@ A run ``"via": "fmu"`` adds ``steps``, ``rejected_steps``, ``replayed_steps`` an
 A run at a speed without acceptance ranges (the standard has them at 250 and
 300 km/h only) carries ``None`` for ranges, checks and pass; the report's
 ``pass`` is None when no run could be judged, else whether every judged run
-passed.
+passed. ``complete`` is False (with the ``reason``) when a run failed or the
+validation was interrupted: ``runs`` then holds the runs finished before.
 
 >>> report = {"case": "EN 50318:2002", "pass": None, "runs": [{"speed_kmh": 200.0,
 ...     "statistics": {"mean_N": 117.25}, "ranges": None, "checks": None, "pass": None}]}
@@ -31,6 +32,7 @@ from pathlib import Path
 from modelkit.parameters import parse_assignment
 
 from . import en50318
+from .outputs import OutputFolder
 from .plots import plot_contact_force, plot_support_uplift
 from .standalone import simulate
 
@@ -48,15 +50,6 @@ LABELS = {
     "uplift_support_max_mm": "max uplift at support [mm]",
     "contact_loss_percent": "contact loss [%]",
 }
-
-
-class ValidationInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a validation; carries the runs finished before it and the files they wrote."""
-
-    def __init__(self, finished_runs: list[dict], files: list[Path]):
-        super().__init__("validation interrupted")
-        self.finished_runs = finished_runs
-        self.files = files
 
 
 def output_files(out_dir: Path, speed_kmh: float) -> dict[str, Path]:
@@ -86,7 +79,7 @@ def evaluate_run(result, speed_kmh: float) -> dict:
             "simulated_time_s": result.simulated_time_s, **verdicts(result, speed_kmh)}
 
 
-def run_via_fmu(assignments, catenary_params, pantograph_params, speed_kmh: float, out_dir: Path | None,
+def run_via_fmu(assignments, catenary_params, pantograph_params, speed_kmh: float, folder: OutputFolder | None,
                 progress: bool) -> dict:
     """The report entry of one run of the EN 50318 scenario through the FMUs and the master.
 
@@ -105,9 +98,10 @@ def run_via_fmu(assignments, catenary_params, pantograph_params, speed_kmh: floa
     overrides["Pantograph.run.speed_kmh"] = speed_kmh
     track = catenary_params["geometry.n_spans"] * catenary_params["geometry.span_length_m"]
     stop = (track - pantograph_params["run.start_position_m"]) / (speed_kmh / 3.6)
-    with tempfile.TemporaryDirectory() as scratch:
-        target = Path(scratch) if out_dir is None else out_dir / f"en50318_{speed_kmh:g}kmh_fmu"
-        report = run_scenario(SCENARIO, target, overrides, stop_time=stop, progress=progress)
+    with tempfile.TemporaryDirectory(prefix="pantocat_validate_") as scratch:
+        # (the folder was claimed for this validation: a run folder of an earlier one is replaced)
+        target = Path(scratch) / "run" if folder is None else folder.file(f"en50318_{speed_kmh:g}kmh_fmu")
+        report = run_scenario(SCENARIO, target, overrides, stop_time=stop, progress=progress, overwrite=True)
     entry = {"speed_kmh": speed_kmh, "via": "fmu", "wall_time_s": report["wall_time_s"],
              "simulated_time_s": report["end_time"] - report["start_time"]}
     entry.update({key: report["en50318"][key] for key in ("statistics", "ranges", "checks", "pass")})
@@ -122,41 +116,59 @@ def overall_pass(runs: list[dict]) -> bool | None:
 
 
 def validate_en50318(catenary_params, pantograph_params, speeds, out_dir=None, progress: bool = False,
-                     via: str = "standalone", assignments=()) -> dict:
+                     via: str = "standalone", assignments=(), overwrite: bool = False) -> dict:
     """Run the model at each speed (km/h) and evaluate it against EN 50318:2002.
 
     ``via="standalone"`` runs the strongly coupled solver; ``via="fmu"`` the
     scenario ``scenarios/en50318_250kmh.ssd`` (speed and stop time set per run)
     through the FMUs and the master, with the same ``--set`` ``assignments``.
-    With ``out_dir`` each run's results are written as soon as that run
-    finishes. Ctrl-C raises :class:`ValidationInterrupted`, which keeps what
-    the finished runs wrote.
+    ``out_dir`` (a path, or an OutputFolder claimed already) follows the
+    output-folder policy (:mod:`pantocat.outputs`; ``overwrite`` allows a folder
+    holding an earlier run); each run's results
+    are written as soon as that run finishes, and its summary.json holds the
+    report so far. A failure or an interrupt propagates with the report of the
+    runs finished before it as the exception's ``report`` (``"complete":
+    false``, the ``reason``), also in summary.json.
     """
-    out = None if out_dir is None else Path(out_dir)
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-    runs: list[dict] = []
-    written: list[Path] = []
+    if out_dir is None or isinstance(out_dir, OutputFolder):
+        folder = out_dir
+    else:
+        folder = OutputFolder(out_dir, "validate en50318", overwrite=overwrite)
+    report = {"case": CASE, "runs": [], "pass": None, "complete": False, "reason": None}
     try:
         for speed in speeds:
             speed_kmh = float(speed)
             if via == "fmu":
-                runs.append(run_via_fmu(assignments, catenary_params, pantograph_params, speed_kmh, out, progress))
-                continue
-            result = simulate(catenary_params, pantograph_params.with_overrides({"run.speed_kmh": speed_kmh}),
-                              progress=progress)
-            if out is not None:
-                files = output_files(out, speed_kmh)
-                result.history.to_csv(files["history"], index=False)
-                written.append(files["history"])
-                plot_contact_force(result, files["contact_force"], speed_kmh)
-                written.append(files["contact_force"])
-                plot_support_uplift(result, files["support_uplift"])
-                written.append(files["support_uplift"])
-            runs.append(evaluate_run(result, speed_kmh))
-    except KeyboardInterrupt:
-        raise ValidationInterrupted(runs, written) from None
-    return {"case": CASE, "runs": runs, "pass": overall_pass(runs)}
+                report["runs"].append(run_via_fmu(assignments, catenary_params, pantograph_params, speed_kmh,
+                                                  folder, progress))
+            else:
+                result = simulate(catenary_params, pantograph_params.with_overrides({"run.speed_kmh": speed_kmh}),
+                                  progress=progress)
+                if folder is not None:
+                    write_run(folder, result, speed_kmh)
+                report["runs"].append(evaluate_run(result, speed_kmh))
+            report["pass"] = overall_pass(report["runs"])
+            if folder is not None:
+                folder.update(report=report)
+    except BaseException as err:
+        report["reason"] = f"{err or 'interrupted'} (after {len(report['runs'])} of {len(speeds)} run(s))"
+        if folder is not None:
+            folder.finish("interrupted" if isinstance(err, KeyboardInterrupt) else "failed", report["reason"],
+                          report=report)
+        err.report = report
+        raise
+    report["complete"] = True
+    if folder is not None:
+        folder.finish("complete", report=report)
+    return report
+
+
+def write_run(folder: OutputFolder, result, speed_kmh: float) -> None:
+    """A standalone run's history and figures, each file written whole or not at all."""
+    names = {role: path.name for role, path in output_files(folder.path, speed_kmh).items()}
+    folder.write(names["history"], lambda path: result.history.to_csv(path, index=False))
+    folder.write(names["contact_force"], lambda path: plot_contact_force(result, path, speed_kmh))
+    folder.write(names["support_uplift"], lambda path: plot_support_uplift(result, path))
 
 
 def _verdict(passed: bool | None) -> str:

@@ -1,0 +1,157 @@
+"""Output folders: one policy for every command that writes one (run, validate, studies to come).
+
+- An unusable folder is refused before any computation, with
+  :class:`OutputFolderError` naming it: a path that is a file or lies under one,
+  that cannot be created, or where a file cannot be written (tried, not guessed
+  from permission bits: ``/proc``, read-only mounts).
+- A folder that holds an earlier run (its ``summary.json``), or other files, is
+  refused unless ``overwrite``; then every file the earlier run listed in its
+  summary is removed first (a sub-folder it listed as a run of its own, likewise),
+  so that no file of an older run ever sits beside a newer one. Files it did not
+  write are left alone.
+- ``summary.json`` is written at the start (``"status": "running"``,
+  ``"complete": false``) and rewritten as the command goes and at its end:
+  ``"complete"``, ``"failed"`` or ``"interrupted"``, with the ``reason``. It lists
+  the ``files`` written so far.
+- Every file goes in atomically (:meth:`OutputFolder.write`): written beside its
+  place under a temporary name and renamed; an interrupted write leaves the old
+  state and no temporary file.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable, Iterator
+
+SUMMARY = "summary.json"
+STATUSES = ("running", "complete", "failed", "interrupted")
+
+
+class OutputFolderError(ValueError):
+    """The output folder cannot be used; the message names it (a ValueError: unusable input)."""
+
+
+def _earlier_files(folder: Path) -> list[str] | None:
+    """The files an earlier run listed in ``folder/summary.json`` (None: no readable summary)."""
+    try:
+        summary = json.loads((folder / SUMMARY).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    files = summary.get("files") if isinstance(summary, dict) else None
+    return [f for f in files if isinstance(f, str)] if isinstance(files, list) else []
+
+
+def _remove_run(folder: Path) -> None:
+    """Remove the files of the run in ``folder`` (as its summary lists them), then the summary."""
+    root = folder.resolve()
+    for name in _earlier_files(folder) or []:
+        target = (folder / name)
+        if root not in target.resolve().parents:
+            continue  # a listed name outside the folder is not ours to remove
+        if target.is_dir():
+            if (target / SUMMARY).is_file():
+                _remove_run(target)
+            with contextlib.suppress(OSError):
+                target.rmdir()  # only if nothing else is left in it
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                target.unlink()
+    with contextlib.suppress(FileNotFoundError):
+        (folder / SUMMARY).unlink()
+
+
+class OutputFolder:
+    """The folder a command writes; see the module docstring for the policy.
+
+    ``command`` names the command in the summary (``"run"``, ``"validate en50318"``).
+    """
+
+    def __init__(self, path: str | Path, command: str, *, overwrite: bool = False, option: str = "--out"):
+        self.path = Path(path)
+        self.option = option
+        self.files: list[str] = []
+        self.summary: dict = {"command": command, "status": "running", "complete": False,
+                              "reason": None, "files": self.files}
+        self._claim(overwrite)
+        self.save()
+
+    def _refuse(self, why: str) -> OutputFolderError:
+        return OutputFolderError(f"{self.option} {self.path}: {why}")
+
+    def _claim(self, overwrite: bool) -> None:
+        path = self.path
+        if path.exists() and not path.is_dir():
+            raise self._refuse("is a file, not a folder")
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:
+            raise self._refuse("lies under a file, not a folder") from None
+        except OSError as err:
+            raise self._refuse(f"cannot create the folder ({err.strerror})") from None
+        try:
+            held = sorted(entry.name for entry in path.iterdir())
+        except OSError as err:
+            raise self._refuse(f"cannot list the folder ({err.strerror})") from None
+        if not held:
+            return
+        earlier = _earlier_files(path)
+        if not overwrite:
+            what = ("holds an earlier run (summary.json)" if earlier is not None
+                    else f"is not empty ({', '.join(held[:3])}{', ...' if len(held) > 3 else ''})")
+            raise self._refuse(f"{what}; choose another folder or pass --overwrite")
+        if earlier is not None:
+            try:
+                _remove_run(path)
+            except OSError as err:
+                raise self._refuse(f"cannot remove the earlier run's files ({err.strerror})") from None
+
+    def file(self, name: str) -> Path:
+        """The path of ``name`` in the folder, listed in the summary as written by this run."""
+        if name not in self.files:
+            self.files.append(name)
+        return self.path / name
+
+    @contextlib.contextmanager
+    def writing(self, name: str) -> Iterator[Path]:
+        """A temporary path to write ``name`` to; renamed into place when the block succeeds."""
+        target = self.file(name)
+        handle, temporary = tempfile.mkstemp(dir=self.path, prefix=f".{target.name}.",
+                                          suffix=f".part{target.suffix}")  # (writers that go by the suffix)
+        os.close(handle)
+        try:
+            yield Path(temporary)
+            os.replace(temporary, target)
+        except BaseException:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(temporary)
+            raise
+
+    def write(self, name: str, write: Callable[[Path], None]) -> Path:
+        """``write(path)`` a file for ``name``, atomically (see :meth:`writing`)."""
+        with self.writing(name) as temporary:
+            write(temporary)
+        return self.path / name
+
+    def save(self) -> None:
+        """Write the summary as it is now."""
+        text = json.dumps(self.summary, indent=2) + "\n"
+        try:
+            with self.writing(SUMMARY) as temporary:
+                temporary.write_text(text, encoding="utf-8")
+        except OSError as err:
+            raise self._refuse(f"cannot write {SUMMARY} ({err.strerror})") from None
+
+    def update(self, **fields) -> None:
+        """Add ``fields`` to the summary and save it."""
+        self.summary.update(fields)
+        self.save()
+
+    def finish(self, status: str, reason: str | None = None, **fields) -> None:
+        """The command's end: ``status`` (see STATUSES) and why, saved with ``fields``."""
+        assert status in STATUSES[1:], status
+        self.summary.update(fields)
+        self.summary.update(status=status, complete=status == "complete", reason=reason, files=self.files)
+        self.save()
