@@ -194,7 +194,7 @@ def run_scenario_command(args) -> int:
         if summary is None:  # refused before the run (the output folder)
             raise
         rows = "results so far" if summary.get("steps") else "what was done"
-        kept = f"; {rows} in {out} (summary.json: {summary['status']})"
+        kept = f"; {rows} in {out} (summary.json: incomplete, {summary['status']})"
         if isinstance(err, KeyboardInterrupt):
             say(f"pantocat: {summary['reason']}{kept}")
             return exit_status(err)

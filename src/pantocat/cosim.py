@@ -125,10 +125,11 @@ def evaluate(scenario, folder: OutputFolder, report: dict, overrides: dict) -> l
     speed = float(parameter_value(scenario, pantograph, "run.speed_kmh", overrides))
     report["speed_kmh"] = speed
     x0, x1 = analysed_section(evaluated.n_spans, evaluated.span_length_m)
-    reached_m = float(evaluated.history["position_m"].max())
-    if reached_m < x1 - SECTION_SLACK_M:
+    position_m = evaluated.history["position_m"]
+    first_m, last_m = float(position_m.min()), float(position_m.max())
+    if first_m > x0 + SECTION_SLACK_M or last_m < x1 - SECTION_SLACK_M:
         report["en50318"] = {"evaluated": False,
-                             "why": f"the run ended at {reached_m:.1f} m, before the end of the analysed section "
+                             "why": f"the run covered {first_m:.1f}–{last_m:.1f} m, not the whole analysed section "
                                     f"{x0:g}–{x1:g} m"}
         return notes
     report["en50318"] = verdicts(evaluated, speed)

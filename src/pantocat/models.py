@@ -28,7 +28,11 @@ def wave_speed_m_per_s(tension_N: float, linear_mass_kg_per_m: float) -> float:
 
 
 def speed_notes(speed_kmh: float, tension_N: float, linear_mass_kg_per_m: float) -> list[str]:
-    """Warnings for a speed near or beyond the wave speed of a contact wire (tension, mass per length)."""
+    """Warnings for a speed near or beyond the wave speed of a contact wire (tension, mass per length).
+
+    None for values without a wave speed: the model refuses those itself, naming them."""
+    if not (tension_N > 0 and linear_mass_kg_per_m > 0 and math.isfinite(tension_N / linear_mass_kg_per_m)):
+        return []
     wave_kmh = 3.6 * wave_speed_m_per_s(tension_N, linear_mass_kg_per_m)
     if speed_kmh >= wave_kmh:
         return [f"WARNING: {speed_kmh:g} km/h is AT OR ABOVE the contact-wire wave speed of {wave_kmh:.0f} km/h: "

@@ -8,7 +8,8 @@
   refused unless ``overwrite``; then every file the earlier run listed in its
   summary is removed first (a sub-folder it listed as a run of its own, likewise),
   so that no file of an older run ever sits beside a newer one. Files it did not
-  write are left alone.
+  write are left alone. An earlier run that wrote nothing but its summary (its
+  input was refused) holds nothing to protect: it is replaced without asking.
 - ``summary.json`` is written at the start (``"status": "running"``,
   ``"complete": false``) and rewritten as the command goes and at its end:
   ``"complete"``, ``"failed"`` or ``"interrupted"``, with the ``reason``. It lists
@@ -98,6 +99,8 @@ class OutputFolder:
         if not held:
             return
         earlier = _earlier_files(path)
+        if earlier is not None and held == [SUMMARY] and set(earlier) <= {SUMMARY}:
+            overwrite = True  # a refused attempt: nothing but its summary
         if not overwrite:
             what = ("holds an earlier run (summary.json)" if earlier is not None
                     else f"is not empty ({', '.join(held[:3])}{', ...' if len(held) > 3 else ''})")

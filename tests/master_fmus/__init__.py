@@ -15,6 +15,7 @@ SOURCES = {
     "PcmOscillatorA": HERE / "pcm_oscillator_a.py",
     "PcmOscillatorB": HERE / "pcm_oscillator_b.py",
     "PcmStepLimiter": HERE / "pcm_step_limiter.py",
+    "PcmFaulty": HERE / "pcm_faulty.py",
 }
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
