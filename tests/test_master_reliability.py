@@ -3,7 +3,6 @@ log messages from several instances, corrupt archives, the time grid, signals du
 from __future__ import annotations
 
 import logging
-import os
 import random
 import shutil
 import signal
@@ -194,25 +193,15 @@ def test_an_fmu_path_that_is_a_folder_is_called_a_folder(fmus, tmp_path):
     assert "is a folder" in str(info.value) and "not found" not in str(info.value)
 
 
-def test_a_signal_during_an_fmi_call_waits_for_the_call_to_return(fmus, tmp_path, monkeypatch):
-    """A SIGINT raised while an FMU computes would be raised inside the FMU (pythonfmu:
-    fmi2Fatal); the master delivers it when the call returns, as a KeyboardInterrupt in its
-    own code, and frees every instance."""
-    path = oscillator_ssd(tmp_path, fmus, settings={"stepSize": "0.01"}, stop=1.0)
-    real_do_step = master.fmi2.FMU2Slave.doStep
-    sent = []
-
-    def do_step(self, t, h, no_set_prior=True):
-        if t >= 0.5 and not sent:
-            sent.append(t)
-            os.kill(os.getpid(), signal.SIGINT)  # handled at once, in the middle of the FMI call
-        return real_do_step(self, t, h, no_set_prior)
-
-    monkeypatch.setattr(master.fmi2.FMU2Slave, "doStep", do_step)
+def test_a_signal_during_an_fmi_call_waits_for_the_call_to_return(fmus, tmp_path):
+    """A SIGINT handled while an FMU's Python code runs would raise KeyboardInterrupt inside the
+    FMU (pythonfmu: fmi2Fatal); the master delivers it when the call returns, as a
+    KeyboardInterrupt in its own code, and frees every instance."""
+    path = with_faulty(tmp_path, fmus, {"interrupt_at": 0.3})
     with pytest.raises(KeyboardInterrupt) as info:
         master.simulate(path)
     summary = info.value.summary
-    assert not summary.complete and "FMUError" not in (summary.error or "")
-    assert summary.end_time == pytest.approx(0.5)
+    assert not summary.complete and summary.error.startswith("KeyboardInterrupt")
+    assert summary.end_time == pytest.approx(0.3)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
-    assert master.simulate(path, stop_time=0.1).complete  # nothing left broken
+    assert master.simulate(with_faulty(tmp_path / "after", fmus, {}), stop_time=0.1).complete

@@ -122,6 +122,8 @@ def run_validate_en50318(args) -> int:
             raise
         if args.json is not None:
             write_json(args.json, partial)
+            if folder is not None:
+                folder.save()  # (lists the report if it lies in the folder)
         kept = [str(path) for path in (args.out, args.json) if path is not None]
         say(f"pantocat: {'' if isinstance(err, KeyboardInterrupt) else 'error: '}{partial['reason']}"
             + (f"; finished runs in {' and '.join(kept)}" if partial["runs"] and kept else ""))
@@ -131,6 +133,8 @@ def run_validate_en50318(args) -> int:
     print(format_table(report))
     if args.json is not None:
         write_json(args.json, report)
+        if folder is not None:
+            folder.save()  # (lists the report if it lies in the folder)
     if args.out is not None:
         print(f"histories and figures in {args.out}")
     return EXIT_DONE if report["pass"] is True else EXIT_NOT_PASSED

@@ -73,7 +73,7 @@ class OutputFolder:
     def __init__(self, path: str | Path, command: str, *, overwrite: bool = False, option: str = "--out"):
         self.path = Path(path)
         self.option = option
-        self.files: list[str] = []
+        self.files: list[str] = [SUMMARY]
         self.summary: dict = {"command": command, "status": "running", "complete": False,
                               "reason": None, "files": self.files}
         self._claim(overwrite)
@@ -86,12 +86,19 @@ class OutputFolder:
         path = self.path
         if path.exists() and not path.is_dir():
             raise self._refuse("is a file, not a folder")
+        blocking = next((parent for parent in path.parents if parent.exists()), None)
+        if blocking is not None and not blocking.is_dir():
+            raise self._refuse(f"lies under {blocking}, which is a file, not a folder")
         try:
             path.mkdir(parents=True, exist_ok=True)
-        except FileExistsError:
-            raise self._refuse("lies under a file, not a folder") from None
         except OSError as err:
             raise self._refuse(f"cannot create the folder ({err.strerror})") from None
+        try:  # tried, not judged from permission bits (root, /proc, read-only mounts)
+            handle, probe = tempfile.mkstemp(dir=path, prefix=".pantocat-probe.")
+            os.close(handle)
+            os.unlink(probe)
+        except OSError as err:
+            raise self._refuse(f"cannot write in the folder ({err.strerror})") from None
         try:
             held = sorted(entry.name for entry in path.iterdir())
         except OSError as err:
@@ -139,7 +146,9 @@ class OutputFolder:
         return self.path / name
 
     def save(self) -> None:
-        """Write the summary as it is now."""
+        """Write the summary as it is now (``files``: those of this run that exist by now)."""
+        self.summary["files"] = [name for name in self.files
+                                 if name == SUMMARY or (self.path / name).exists()]
         text = json.dumps(self.summary, indent=2) + "\n"
         try:
             with self.writing(SUMMARY) as temporary:
@@ -156,5 +165,5 @@ class OutputFolder:
         """The command's end: ``status`` (see STATUSES) and why, saved with ``fields``."""
         assert status in STATUSES[1:], status
         self.summary.update(fields)
-        self.summary.update(status=status, complete=status == "complete", reason=reason, files=self.files)
+        self.summary.update(status=status, complete=status == "complete", reason=reason)
         self.save()

@@ -5,9 +5,13 @@
 - with ``discard_probability`` > 0 it answers fmi2Discard (do_step returns False) at
   random steps, drawn from a generator seeded with ``seed`` and the number of
   do_step calls so far (not part of the FMU state, so a retried step draws anew);
+- with ``interrupt_at`` it sends SIGINT to its own process once, inside the first do_step
+  from that time on (as a Ctrl-C arriving while the FMU computes);
 - it logs every step at which it misbehaves, as pythonfmu lets a slave.
 """
+import os
 import random
+import signal
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
@@ -24,11 +28,13 @@ class PcmFaulty(Fmi2Slave):
         self.bad_value = 0
         self.discard_probability = 0.0
         self.seed = 0
+        self.interrupt_at = 1e300
+        self.interrupted = False
         self.u = 1.0
         self.x = 0.0
         self.y = 0.0
         self.calls = 0
-        for name in ("bad_from", "bad_until", "bad_above_step", "discard_probability"):
+        for name in ("bad_from", "bad_until", "bad_above_step", "discard_probability", "interrupt_at"):
             self.register_variable(Real(name, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.tunable))
         for name in ("bad_value", "seed"):
@@ -39,6 +45,10 @@ class PcmFaulty(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         self.calls += 1
+        if current_time >= self.interrupt_at and not self.interrupted:
+            self.interrupted = True
+            os.kill(os.getpid(), signal.SIGINT)
+            sum(range(1000))  # more of the slave's code runs after the signal: Python handles it here
         if random.Random(self.seed * 1_000_003 + self.calls).random() < self.discard_probability:
             self.log(f"discarding the step at t={current_time:g}", Fmi2Status.discard)
             return False
