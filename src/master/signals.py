@@ -66,6 +66,23 @@ def fmi_call(method, *args):
     finally:
         _calls_under_way -= 1
         if _noted and not _calls_under_way:
-            signum = _noted[0]
-            _noted.clear()
-            _deliver(signum, None)
+            _deliver_noted()
+
+
+@contextmanager
+def deferred():
+    """A block that a signal must not cut in two (bookkeeping that is all or nothing): as an FMI call."""
+    global _calls_under_way
+    _calls_under_way += 1
+    try:
+        yield
+    finally:
+        _calls_under_way -= 1
+        if _noted and not _calls_under_way:
+            _deliver_noted()
+
+
+def _deliver_noted():
+    signum = _noted[0]
+    _noted.clear()
+    _deliver(signum, None)

@@ -18,7 +18,7 @@ from .errors import (FMUError, InvalidScenarioError, SettingsError, SimulationEr
                      StepSizeError, UnknownParameterError)
 from .fmi2 import Slave, discard_cached
 from .results import Summary, as_sink
-from .signals import holding_signals
+from .signals import deferred, holding_signals
 from .ssp import (MasterSettings, Scenario, check_settings, coerce, read_scenario,
                   settable)
 
@@ -70,9 +70,11 @@ def _simulate(scenario: Scenario, stop_time, start_time, parameter_overrides, se
     fatal: set[str] = set()  # components that answered fmi2Fatal: no further calls
 
     def accepted(t: float, h: float, iterations: int) -> None:
-        summary.accept(t, h, iterations)
-        sink_obj.write(recorder.row(t))
-        summary.rows += 1
+        row = recorder.row(t)
+        with deferred():  # an interrupt comes before or after, so that the summary tells the rows written
+            summary.accept(t, h, iterations)
+            sink_obj.write(row)
+            summary.rows += 1
         if progress is not None:
             progress(t, stop)
 
