@@ -202,6 +202,7 @@ def run_scenario_command(args) -> int:
         if isinstance(err, KeyboardInterrupt):
             say(f"pantocat: {summary['reason']}{kept}")
             return exit_status(err)
+        print_evaluation(summary)  # a run that failed after covering the analysed section has one
         say(f"pantocat: error: {err}{kept}")
         return EXIT_UNUSABLE_INPUT if refused_before_stepping(err) else EXIT_NOT_PASSED
     iterations = report["iterations_per_step"]
@@ -209,14 +210,20 @@ def run_scenario_command(args) -> int:
           f"(real-time factor {report['wall_time_s'] / max(report['end_time'] - report['start_time'], 1e-12):.2f}), "
           f"iterations per step {iterations['mean']:.2f} mean, {iterations['max']} max, "
           f"{report['rejected_steps']} rejected, {report['replayed_steps']} replayed")
+    evaluation = print_evaluation(report)
+    print(f"results in {out}")
+    return EXIT_NOT_PASSED if evaluation and evaluation.get("pass") is False else EXIT_DONE
+
+
+def print_evaluation(report: dict) -> dict | None:
+    """Print a run's EN 50318 evaluation (or why there is none); return it."""
     evaluation = report.get("en50318")
     if evaluation and "statistics" in evaluation:
         print(format_table({"case": CASE, "runs": [{"speed_kmh": report["speed_kmh"], **evaluation}],
                             "pass": evaluation["pass"]}))
     elif evaluation:
         print(f"no EN 50318 evaluation: {evaluation['why']}")
-    print(f"results in {out}")
-    return EXIT_NOT_PASSED if evaluation and evaluation.get("pass") is False else EXIT_DONE
+    return evaluation
 
 
 def run_study_sensitivity(args) -> int:
