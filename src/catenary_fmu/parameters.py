@@ -15,6 +15,8 @@ def default_parameters() -> ParameterSet:
 def check_consistency(p) -> None:
     """Checks that involve several parameters; raise ParameterError naming them."""
     positions = p["geometry.dropper_positions_m"]
+    if not positions:
+        raise ParameterError("parameter 'geometry.dropper_positions_m' needs at least one dropper position")
     if any(b <= a for a, b in zip(positions, positions[1:])) or positions[-1] >= p["geometry.span_length_m"]:
         raise ParameterError("parameter 'geometry.dropper_positions_m' must increase strictly and lie "
                              f"inside the span of {p['geometry.span_length_m']} m")

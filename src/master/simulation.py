@@ -131,7 +131,7 @@ def settings_for_run(scenario: Scenario, settings, start_time, stop_time):
                             file=scenario.ssd_path, element="ssd:DefaultExperiment",
                             name="stopTime")
     if not stop > start:
-        raise SettingsError(f"stop time {stop:g} is not after start time {start:g}",
+        raise SettingsError(f"stop time {stop:g} is not after start time {start:g}", file=scenario.path,
                             element="ssd:DefaultExperiment", name="stopTime")
     chosen = chosen.resolved(start, stop)
     if chosen.algorithm == "iterated":

@@ -23,6 +23,7 @@ connectors, mapping transformations other than ``ssc:LinearTransformation``.
 """
 from __future__ import annotations
 
+import math
 import re
 import tempfile
 import urllib.parse
@@ -404,7 +405,8 @@ def parse_value(text: str | None, type_: str, *, file=None, element=None, name=N
             return text
     except (TypeError, ValueError):
         pass
-    raise InvalidScenarioError(f"value {text!r} is not a valid {type_}", file=file,
+    of = f" for '{name}'" if name else ""
+    raise InvalidScenarioError(f"value {text!r}{of} is not a valid {type_}", file=file,
                                element=element, name=name)
 
 
@@ -570,6 +572,9 @@ def _read_ssd(r: _Reader) -> Scenario:
             if de.get(attr) is not None:
                 value = parse_value(de.get(attr), "Real", file=r.ssd_name,
                                     element="ssd:DefaultExperiment", name=attr)
+                if not math.isfinite(value):
+                    raise InvalidScenarioError(f"{attr} must be a finite number of seconds (got {de.get(attr)})",
+                                               file=r.ssd_name, element="ssd:DefaultExperiment", name=attr)
                 setattr(experiment, fname, value)
 
     # -- master settings
