@@ -205,3 +205,14 @@ def test_a_signal_during_an_fmi_call_waits_for_the_call_to_return(fmus, tmp_path
     assert summary.end_time == pytest.approx(0.3)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
     assert master.simulate(with_faulty(tmp_path / "after", fmus, {}), stop_time=0.1).complete
+
+
+def test_sys_path_does_not_grow_with_every_instantiation(fmus, tmp_path):
+    """pythonfmu adds the FMU's resources/ to sys.path at every instantiation."""
+    import sys
+    path = oscillator_ssd(tmp_path, fmus, settings={"stepSize": "0.01"}, stop=0.05)
+    master.simulate(path)
+    entries = len(sys.path)
+    for _ in range(5):
+        master.simulate(path)
+    assert len(sys.path) == entries

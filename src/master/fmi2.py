@@ -20,6 +20,7 @@ import hashlib
 import itertools
 import logging
 import shutil
+import sys
 import tempfile
 import weakref
 from collections import deque
@@ -224,6 +225,8 @@ class Slave:
             fmi_call(self._fmu.instantiate, visible, callbacks, loggingOn)
         except Exception as err:
             raise FMUError(self.name, "fmi2Instantiate", 3, detail=str(err)) from None
+        finally:
+            _drop_repeated_sys_path_entries()
         self._instantiated = True
 
     def setupExperiment(self, startTime: float = 0.0, stopTime: float | None = None,
@@ -332,6 +335,15 @@ class Slave:
         if values:
             names = list(values)
             self.setValues(self.refs(names), [values[n] for n in names])
+
+
+def _drop_repeated_sys_path_entries() -> None:
+    """pythonfmu puts the FMU's resources/ on sys.path at every instantiation: a process that
+    runs an FMU a thousand times would search a thousand copies of the folder at every import.
+    The first occurrence of each entry is what imports find; the repetitions go."""
+    if len(set(sys.path)) < len(sys.path):
+        seen: set[str] = set()
+        sys.path[:] = [entry for entry in sys.path if not (entry in seen or seen.add(entry))]
 
 
 def _fmi_type(type_: str) -> str:
