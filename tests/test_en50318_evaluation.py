@@ -11,7 +11,7 @@ import pantocat.en50318
 import pantocat.plots
 import pantocat.validation
 from pantocat.en50318 import RANGES, analysed_section, check, lowpass, statistics, supports_in_section
-from pantocat.validation import ValidationInterrupted, format_table, validate_en50318
+from pantocat.validation import format_table, validate_en50318
 
 TIME_STEP_S = 1e-3
 SPEED_M_PER_S = 60.0  # one 60 m span per second
@@ -178,7 +178,8 @@ def test_validation_report_has_the_agreed_json_shape(monkeypatch):
         passing_force, support_uplift_m=support_uplift_50mm))
     report = validate_en50318({}, _PantographStub(), [250, 300, 200])
     json.dumps(report)  # plain JSON types only
-    assert set(report) == {"case", "runs", "pass"}
+    assert set(report) == {"case", "runs", "pass", "complete", "reason"}
+    assert report["complete"] is True and report["reason"] is None
     assert report["case"] == "EN 50318:2002"
     assert [run["speed_kmh"] for run in report["runs"]] == [250.0, 300.0, 200.0]
     for run in report["runs"]:
@@ -227,15 +228,19 @@ def test_validation_writes_each_csv_before_the_next_run_and_keeps_it_on_ctrl_c(m
             raise KeyboardInterrupt
         return synthetic_run(passing_force)
     monkeypatch.setattr(pantocat.validation, "simulate", simulate)
-    with pytest.raises(ValidationInterrupted) as interrupted:
+    with pytest.raises(KeyboardInterrupt) as interrupted:
         validate_en50318({}, _PantographStub(), [250, 300], out_dir=tmp_path)
-    assert len(interrupted.value.finished_runs) == 1
-    assert tmp_path / "en50318_250kmh.csv" in interrupted.value.files
+    report = interrupted.value.report
+    assert len(report["runs"]) == 1 and report["complete"] is False and "1 of 2" in report["reason"]
     history = pd.read_csv(tmp_path / "en50318_250kmh.csv")
     assert history.columns[0] == "time"
     assert len(history) == 4 * 1000 + 1
-    assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "en50318_250kmh.csv", "en50318_250kmh_contact_force.png", "en50318_250kmh_support_uplift.png"]
+    files = ["en50318_250kmh.csv", "en50318_250kmh_contact_force.png", "en50318_250kmh_support_uplift.png",
+             "summary.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == files
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and sorted(summary["files"]) == files
+    assert summary["report"]["runs"] == report["runs"]
 
 
 def test_format_table_shows_value_range_and_verdict_per_quantity(monkeypatch):
