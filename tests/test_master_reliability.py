@@ -161,8 +161,7 @@ def test_an_fmu_with_a_corrupt_entry_is_refused_naming_it(fmus, tmp_path):
     path = oscillator_ssd(tmp_path, {**fmus, "PcmOscillatorA": broken}, settings={"stepSize": "0.01"})
     with pytest.raises(InvalidScenarioError) as info:
         master.read_scenario(path)
-    assert "PcmOscillatorA.fmu" in str(info.value)
-    assert "CRC" in str(info.value) or "readable" in str(info.value)
+    assert "PcmOscillatorA.fmu" in str(info.value) and "corrupt archive: entry '" in str(info.value)
 
 
 def test_an_ssp_with_a_corrupt_entry_is_refused_naming_it(fmus, tmp_path):
@@ -216,3 +215,19 @@ def test_sys_path_does_not_grow_with_every_instantiation(fmus, tmp_path):
     for _ in range(5):
         master.simulate(path)
     assert len(sys.path) == entries
+
+
+@pytest.mark.parametrize("compression", [zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED])
+def test_an_entry_whose_data_fail_their_crc_is_named(tmp_path, compression):
+    good = tmp_path / "model.fmu"
+    with zipfile.ZipFile(good, "w", compression) as zf:
+        zf.writestr("modelDescription.xml", "<fmiModelDescription/>" * 50)
+        zf.writestr("resources/slave.py", "x = 1\n" * 200)
+    broken = corrupt_one_entry(good, tmp_path / "broken.fmu", "slave.py")
+    master.archive.check_archive(good)
+    with pytest.raises(InvalidScenarioError) as info:
+        master.archive.check_archive(broken)
+    message = str(info.value)
+    assert message.startswith(str(broken)) and "entry 'resources/slave.py'" in message
+    if compression == zipfile.ZIP_STORED:
+        assert "CRC" in message

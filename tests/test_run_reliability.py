@@ -83,7 +83,7 @@ def test_a_corrupt_fmu_is_refused_with_exit_2(tree, tmp_path, capsys):
     corrupt_one_entry(tree / "fmus" / "Pantograph.fmu", tmp_path / "fmus" / "Pantograph.fmu", ".py")
     assert run(tmp_path, tmp_path / "out", "--stop-time", "0.01") == 2
     err = one_line(capsys.readouterr().err)
-    assert "Pantograph.fmu" in err and "CRC" in err
+    assert "Pantograph.fmu" in err and "corrupt archive: entry 'resources/" in err
 
 
 @pytest.mark.parametrize("verdict, status", [(True, 0), (False, 1)])

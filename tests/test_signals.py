@@ -176,3 +176,36 @@ def test_sigint_during_validate_via_fmu_writes_the_json_of_what_completed(tree, 
     assert summary_of(out)["status"] == "interrupted"
     assert summary_of(inner)["status"] == "interrupted" and data_rows(inner / "results.csv") >= 2
     assert list(private_tmp.iterdir()) == []
+
+
+def test_an_interrupt_that_c_code_turned_into_another_exception_is_still_an_interrupt(monkeypatch, capsys):
+    """numpy's import, interrupted, raises ImportError (seen in this suite); any exception raised
+    while an interrupt is under way ends the command as that interrupt."""
+    import pantocat.cli
+
+    def interrupted_inside_c_code(args):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1)  # the handler runs here
+        except KeyboardInterrupt as interrupt:
+            raise ImportError("PyCapsule_Import could not import module 'datetime'") from interrupt
+        pytest.fail("no signal arrived")
+
+    parser = pantocat.cli.build_parser
+    monkeypatch.setattr(pantocat.cli, "build_parser", lambda: _with_handler(parser(), interrupted_inside_c_code))
+    assert pantocat.cli.main(["catenary", "presag"]) == 143
+    err = capsys.readouterr().err.strip()
+    assert err == "pantocat: interrupted by SIGTERM"
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # restored after the command
+
+
+def _with_handler(parser, handler):
+    """The parser, with every command handled by ``handler``."""
+    parse = parser.parse_args
+
+    def parse_args(argv=None):
+        args = parse(argv)
+        args.handler = handler
+        return args
+    parser.parse_args = parse_args
+    return parser

@@ -34,7 +34,8 @@ def _unsafe(name: str) -> bool:
 
 
 def check_archive(archive: str | Path) -> list[str]:
-    """Return the entry names of ``archive``; raise if one is unsafe or it is no ZIP."""
+    """Return the entry names of ``archive``; raise if one is unsafe, cannot be read whole
+    (every entry is decompressed and its CRC checked), or it is no ZIP."""
     archive = Path(archive)
     if archive.is_dir():
         raise MissingFileError("is a folder, not an archive file", file=archive)
@@ -43,14 +44,18 @@ def check_archive(archive: str | Path) -> list[str]:
     try:
         with zipfile.ZipFile(archive) as zf:
             names = zf.namelist()
-            corrupt = zf.testzip()  # reads every entry: CRC and decompression
+            for info in zf.infolist():
+                try:
+                    with zf.open(info) as entry:
+                        while entry.read(1 << 20):
+                            pass
+                except _UNREADABLE as err:
+                    raise InvalidScenarioError(f"corrupt archive: entry '{info.filename}' cannot be read ({err})",
+                                               file=archive, name=info.filename) from None
     except _UNREADABLE as err:
         raise InvalidScenarioError(f"not a readable ZIP archive ({err})", file=archive) from None
     except OSError as err:
         raise MissingFileError(f"cannot be read ({err.strerror})", file=archive) from None
-    if corrupt is not None:
-        raise InvalidScenarioError(f"corrupt archive: entry '{corrupt}' fails its CRC check",
-                                   file=archive, name=corrupt)
     for name in names:
         if _unsafe(name):
             raise UnsafeArchiveError(

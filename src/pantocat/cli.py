@@ -35,7 +35,7 @@ from modelkit.parameters import parse_assignment
 from . import __version__, models
 from .cosim import run_scenario
 from .en50318 import analysed_section
-from .interrupts import exit_status, handling_signals
+from .interrupts import exit_status, handling_signals, received
 from .models import parameters_with_overrides
 from .outputs import OutputFolder
 from .studies import SENSITIVITY, format_markdown, run_variation
@@ -339,3 +339,9 @@ def main(argv=None) -> int:
         except BrokenPipeError:  # the reader of our output went away (e.g. `| head`): stop quietly
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return EXIT_BROKEN_PIPE
+        except Exception:
+            interrupt = received()  # an interrupt that C code turned into another exception
+            if interrupt is None:
+                raise
+            say(f"pantocat: {interrupt}")
+            return exit_status(interrupt)

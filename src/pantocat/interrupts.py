@@ -33,30 +33,37 @@ def exit_status(interrupt: KeyboardInterrupt) -> int:
     return getattr(interrupt, "exit_status", 128 + signal.SIGINT)
 
 
-_stopping = False   # a signal was turned into Interrupted: later ones are ignored
-_depth = 0          # nesting of handling_signals (the launcher, then cli.main)
+_received: Interrupted | None = None   # the signal turned into Interrupted; later ones are ignored
+_depth = 0                             # nesting of handling_signals (the launcher, then cli.main)
 
 
 def _raise_interrupted(signum, frame):
-    global _stopping
-    if _stopping:
+    global _received
+    if _received is not None:
         return
-    _stopping = True
-    raise Interrupted(signum)
+    _received = Interrupted(signum)
+    raise _received
+
+
+def received() -> Interrupted | None:
+    """The interrupt under way, if any. C code that an exception passes through may turn it
+    into another one (numpy's import answers a KeyboardInterrupt with ImportError): an
+    exception raised while an interrupt is under way is that interrupt."""
+    return _received
 
 
 @contextmanager
 def handling_signals(*, ignore_after: bool = False):
     """SIGINT/SIGTERM raise :class:`Interrupted` (the first one only) while active; afterwards
     the handlers from before are back, or with ``ignore_after`` the signals are ignored."""
-    global _depth, _stopping
+    global _depth, _received
     previous = None
     if _depth == 0:
         try:
             previous = {signum: signal.signal(signum, _raise_interrupted) for signum in HANDLED_SIGNALS}
         except ValueError:  # not the main thread: signals are not this thread's to handle
             previous = None
-        _stopping = False
+        _received = None
     _depth += 1
     try:
         yield

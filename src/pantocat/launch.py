@@ -8,7 +8,7 @@ leave them behind, so signals are ignored from there on.
 """
 import sys
 
-from .interrupts import exit_status, handling_signals
+from .interrupts import exit_status, handling_signals, received
 
 
 def main(argv=None) -> int:
@@ -16,7 +16,10 @@ def main(argv=None) -> int:
     with handling_signals(ignore_after=True):
         try:
             from .cli import main as command_line
-        except KeyboardInterrupt as interrupt:
+        except BaseException as err:
+            interrupt = err if isinstance(err, KeyboardInterrupt) else received()
+            if interrupt is None:
+                raise
             print(f"pantocat: {interrupt or 'interrupted'} while starting up", file=sys.stderr)
             return exit_status(interrupt)
         return command_line(argv)
