@@ -1,5 +1,11 @@
 """Soak: 100 short runs in one process through the Python API (pantocat.cosim.run_scenario): memory
-flat, the temporary folder no fuller after the 100th run than after the first, empty at exit."""
+flat, the temporary folder no fuller after the 100th run than after the first, empty at exit.
+
+Flat means: after ten runs of warm-up, less than PER_RUN_GROWTH_KIB per run. What a run freed used
+to wait for a rare full garbage collection (a pythonfmu slave is a reference cycle): the EN 50318
+scenario grew by 5 MB per run, +390 MB over 100 runs. What remains, about 80 KiB per run, is
+pythonfmu's (0.7.0): its C++ wrapper keeps a reference to the slave class it loads for every
+instance (the classes stay alive, nothing in Python refers to them)."""
 from __future__ import annotations
 
 import json
@@ -10,11 +16,13 @@ import sys
 
 import pytest
 
-from master_fmus import build_fmus, oscillator_ssd
+from master_fmus import build_fmus
+from test_master_reliability import with_faulty
 
 from conftest import ROOT
 
 RUNS = 100
+PER_RUN_GROWTH_KIB = 200
 # 100 runs in one process: what one run leaves behind must not add up
 DRIVER = """
 import json, os, sys
@@ -55,23 +63,23 @@ def soak(scenario, tmp_path, stop_time):
 def assert_flat(record):
     # after the first runs (imports, first allocations, caches) the process must not grow
     growth_kib = record[RUNS]["rss_kib"] - record[10]["rss_kib"]
-    assert growth_kib < 8 * 1024, record
+    assert growth_kib < PER_RUN_GROWTH_KIB * (RUNS - 10), record
     assert record[RUNS]["temporary_entries"] == record[1]["temporary_entries"], record
 
 
 def test_one_hundred_runs_of_a_small_scenario_in_one_process(tmp_path):
+    """Toy FMUs, one of them holding 16 MiB, as the catenary holds its model: an instance not freed
+    shows at once. (The slow test below is the one that shows freed instances waiting for a full
+    collection: with these toy FMUs the collector runs often enough by itself.)"""
     fmus = build_fmus(tmp_path / "fmus")
-    scenario = oscillator_ssd(tmp_path / "scenario", fmus, settings={"stepSize": "0.01", "algorithm": "iterated"},
-                              limiter={})
+    scenario = with_faulty(tmp_path / "scenario", fmus, {"ballast_MiB": 16.0},
+                           settings={"stepSize": "0.01", "algorithm": "iterated"})
     record, summary = soak(scenario, tmp_path, 0.5)
     assert_flat(record)
     assert summary["complete"] and summary["steps"] == 50
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: every Catenary FMU instantiation keeps 3-6 MB of memory that "
-                   "neither the Python allocator nor the GC sees (RSS 362 -> 779 MB over 100 runs; the Pantograph "
-                   "FMU and a pythonfmu toy holding 8 MB keep < 50 KiB): left to the FMU bundle work (issue 8)")
 def test_one_hundred_runs_of_the_en50318_scenario_in_one_process(tmp_path, built_fmus):
     (tmp_path / "scenarios").mkdir()
     shutil.copy(ROOT / "scenarios" / "en50318_250kmh.ssd", tmp_path / "scenarios")

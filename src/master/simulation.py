@@ -7,6 +7,9 @@ exception, with the rows so far in the sink and every instance freed.
 """
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import gc
 import time as _time
 from fnmatch import fnmatchcase
 from operator import itemgetter
@@ -444,3 +447,31 @@ def terminate(slaves: Sequence[Slave], fatal: set[str]) -> None:
             slave.freeInstance()
         except Exception:  # pragma: no cover - nothing more to do for this instance
             pass
+    if slaves:
+        release_freed_memory()
+
+
+def _malloc_trim():
+    libc = ctypes.util.find_library("c")
+    function = getattr(ctypes.CDLL(libc), "malloc_trim", None) if libc else None
+    if function is not None:
+        function.argtypes = [ctypes.c_size_t]
+    return function
+
+
+_MALLOC_TRIM = _malloc_trim()
+
+
+def release_freed_memory() -> None:
+    """Reclaim what the freed instances held, now rather than at some later full collection.
+
+    A pythonfmu slave is a reference cycle (its variables' getters and setters close over
+    the slave), so a freed instance, and all it holds (the catenary: its model's matrices,
+    about 5 MB), waits for the garbage collector's rare full collection: a process running
+    runs one after another grew by 5 MB per run, measured up to +390 MB over 100 EN 50318
+    runs, before a collection gave it back. Then glibc's malloc_trim gives the freed heap
+    back to the system (elsewhere than glibc: nothing to do).
+    """
+    gc.collect()
+    if _MALLOC_TRIM is not None:
+        _MALLOC_TRIM(0)

@@ -7,7 +7,8 @@
   do_step calls so far (not part of the FMU state, so a retried step draws anew);
 - with ``interrupt_at`` it sends SIGINT to its own process once, inside the first do_step
   from that time on (as a Ctrl-C arriving while the FMU computes);
-- it logs every step at which it misbehaves, as pythonfmu lets a slave.
+- it logs every step at which it misbehaves, as pythonfmu lets a slave;
+- it holds ``ballast_MiB`` of memory from initialization on (for the soak test).
 """
 import os
 import random
@@ -30,11 +31,14 @@ class PcmFaulty(Fmi2Slave):
         self.seed = 0
         self.interrupt_at = 1e300
         self.interrupted = False
+        self.ballast_MiB = 0.0
+        self.ballast = b""
         self.u = 1.0
         self.x = 0.0
         self.y = 0.0
         self.calls = 0
-        for name in ("bad_from", "bad_until", "bad_above_step", "discard_probability", "interrupt_at"):
+        for name in ("bad_from", "bad_until", "bad_above_step", "discard_probability", "interrupt_at",
+                     "ballast_MiB"):
             self.register_variable(Real(name, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.tunable))
         for name in ("bad_value", "seed"):
@@ -42,6 +46,9 @@ class PcmFaulty(Fmi2Slave):
                                            variability=Fmi2Variability.fixed))
         self.register_variable(Real("u", causality=Fmi2Causality.input))
         self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+    def exit_initialization_mode(self):
+        self.ballast = bytes(range(256)) * int(self.ballast_MiB * 4096)  # written: resident
 
     def do_step(self, current_time, step_size):
         self.calls += 1
