@@ -1,9 +1,15 @@
 """The run: scenario -> instantiate -> initialize -> iterate steps -> results.
 
-:func:`simulate` is the whole of it; each stage is a small function below.
+:func:`simulate` is the whole of it; each stage is a small function below. While it
+runs, a SIGINT/SIGTERM arriving during an FMI call is delivered when the call returns
+(:mod:`master.signals`): the run stops in the master's code, as after any other
+exception, with the rows so far in the sink and every instance freed.
 """
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import gc
 import time as _time
 from fnmatch import fnmatchcase
 from operator import itemgetter
@@ -15,6 +21,7 @@ from .errors import (FMUError, InvalidScenarioError, SettingsError, SimulationEr
                      StepSizeError, UnknownParameterError)
 from .fmi2 import Slave, discard_cached
 from .results import Summary, as_sink
+from .signals import deferred, holding_signals
 from .ssp import (MasterSettings, Scenario, check_settings, coerce, read_scenario,
                   settable)
 
@@ -46,7 +53,11 @@ def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
             return simulate(owned, stop_time, start_time=start_time,
                             parameter_overrides=parameter_overrides, settings=settings,
                             sink=sink, progress=progress)
+    with holding_signals():
+        return _simulate(scenario, stop_time, start_time, parameter_overrides, settings, sink, progress)
 
+
+def _simulate(scenario: Scenario, stop_time, start_time, parameter_overrides, settings, sink, progress) -> Summary:
     settings, start, stop = settings_for_run(scenario, settings, start_time, stop_time)
     parameters, system_values = parameters_for_run(scenario, parameter_overrides)
     sink_obj = as_sink(sink)
@@ -62,9 +73,11 @@ def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
     fatal: set[str] = set()  # components that answered fmi2Fatal: no further calls
 
     def accepted(t: float, h: float, iterations: int) -> None:
-        summary.accept(t, h, iterations)
-        sink_obj.write(recorder.row(t))
-        summary.rows += 1
+        row = recorder.row(t)
+        with deferred():  # an interrupt comes before or after, so that the summary tells the rows written
+            summary.accept(t, h, iterations)
+            sink_obj.write(row)
+            summary.rows += 1
         if progress is not None:
             progress(t, stop)
 
@@ -95,12 +108,14 @@ def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
             err.summary = summary
         raise
     finally:
-        if algorithm is not None:
-            summary.replayed_steps = algorithm.replayed_steps
-            algorithm.close(skip=fatal)
-        terminate(slaves, fatal)
-        summary.wall_time_s = _time.perf_counter() - wall
-        sink_obj.close(summary)
+        try:  # (an interrupt here must not keep the sink from being closed)
+            if algorithm is not None:
+                summary.replayed_steps = algorithm.replayed_steps
+                algorithm.close(skip=fatal)
+            terminate(slaves, fatal)
+        finally:
+            summary.wall_time_s = _time.perf_counter() - wall
+            sink_obj.close(summary)
 
 
 # --------------------------------------------------------------------------- stages
@@ -119,7 +134,7 @@ def settings_for_run(scenario: Scenario, settings, start_time, stop_time):
                             file=scenario.ssd_path, element="ssd:DefaultExperiment",
                             name="stopTime")
     if not stop > start:
-        raise SettingsError(f"stop time {stop:g} is not after start time {start:g}",
+        raise SettingsError(f"stop time {stop:g} is not after start time {start:g}", file=scenario.path,
                             element="ssd:DefaultExperiment", name="stopTime")
     chosen = chosen.resolved(start, stop)
     if chosen.algorithm == "iterated":
@@ -376,9 +391,13 @@ def iterate_steps(algorithm, settings: MasterSettings, start: float, stop: float
     A rejected step is retried with half the step (not below ``min_step_size``); after
     an accepted step the step grows by ``step_growth`` up to ``max_step_size``. A step
     rejected at the minimum step size ends the run with :class:`StepSizeError`.
+
+    A communication point that lies on the grid start + n·step_size is computed as
+    that product, not as a running sum of steps (which drifts: 1.0000000000000007).
     """
     h = settings.step_size
     hmin, hmax, growth = settings.min_step_size, settings.max_step_size, settings.step_growth
+    grid = settings.step_size
     t = start
     while t < stop:
         h_try = min(h, stop - t)
@@ -395,7 +414,13 @@ def iterate_steps(algorithm, settings: MasterSettings, start: float, stop: float
                     f"{hmin:.6g}: {rej.reason}", component=rej.component, time=t) from rej.error
             h = max(h_try / 2, hmin)
             continue
-        t = stop if last else t + h_try
+        if last:
+            t = stop
+        else:
+            t += h_try
+            n = round((t - start) / grid)
+            if abs(t - (start + n * grid)) <= 1e-9 * grid:
+                t = start + n * grid
         accepted(t, h_try, iterations)
         h = min(h * growth, hmax)
 
@@ -422,3 +447,31 @@ def terminate(slaves: Sequence[Slave], fatal: set[str]) -> None:
             slave.freeInstance()
         except Exception:  # pragma: no cover - nothing more to do for this instance
             pass
+    if slaves:
+        release_freed_memory()
+
+
+def _malloc_trim():
+    libc = ctypes.util.find_library("c")
+    function = getattr(ctypes.CDLL(libc), "malloc_trim", None) if libc else None
+    if function is not None:
+        function.argtypes = [ctypes.c_size_t]
+    return function
+
+
+_MALLOC_TRIM = _malloc_trim()
+
+
+def release_freed_memory() -> None:
+    """Reclaim what the freed instances held, now rather than at some later full collection.
+
+    A pythonfmu slave is a reference cycle (its variables' getters and setters close over
+    the slave), so a freed instance, and all it holds (the catenary: its model's matrices,
+    about 5 MB), waits for the garbage collector's rare full collection: a process running
+    runs one after another grew by 5 MB per run, measured up to +390 MB over 100 EN 50318
+    runs, before a collection gave it back. Then glibc's malloc_trim gives the freed heap
+    back to the system (elsewhere than glibc: nothing to do).
+    """
+    gc.collect()
+    if _MALLOC_TRIM is not None:
+        _MALLOC_TRIM(0)

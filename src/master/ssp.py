@@ -23,6 +23,7 @@ connectors, mapping transformations other than ``ssc:LinearTransformation``.
 """
 from __future__ import annotations
 
+import math
 import re
 import tempfile
 import urllib.parse
@@ -404,7 +405,8 @@ def parse_value(text: str | None, type_: str, *, file=None, element=None, name=N
             return text
     except (TypeError, ValueError):
         pass
-    raise InvalidScenarioError(f"value {text!r} is not a valid {type_}", file=file,
+    of = f" for '{name}'" if name else ""
+    raise InvalidScenarioError(f"value {text!r}{of} is not a valid {type_}", file=file,
                                element=element, name=name)
 
 
@@ -554,6 +556,9 @@ def _read_ssd(r: _Reader) -> Scenario:
             if de.get(attr) is not None:
                 value = parse_value(de.get(attr), "Real", file=r.ssd_name,
                                     element="ssd:DefaultExperiment", name=attr)
+                if not math.isfinite(value):
+                    raise InvalidScenarioError(f"{attr} must be a finite number of seconds (got {de.get(attr)})",
+                                               file=r.ssd_name, element="ssd:DefaultExperiment", name=attr)
                 setattr(experiment, fname, value)
 
     # -- master settings
@@ -619,6 +624,9 @@ def _read_component(r: _Reader, elem: ET.Element, base: Path):
         raise InvalidScenarioError("no source attribute", file=r.ssd_name, element=where,
                                    name=name)
     fmu = r.resolve(source, base, where)
+    if fmu.is_dir():
+        raise MissingFileError(f"FMU '{source}' is a folder, not an .fmu file ({r.show(fmu)})",
+                               file=r.ssd_name, element=where, name=source)
     if not fmu.is_file():
         raise MissingFileError(f"FMU '{source}' not found (looked for {r.show(fmu)})",
                                file=r.ssd_name, element=where, name=source)
