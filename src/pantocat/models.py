@@ -49,7 +49,7 @@ def validity_warnings(max_uplift_m: float, system_height_m: float) -> list[str]:
     >>> validity_warnings(0.08, 1.2)
     []
     >>> validity_warnings(2.5, 1.2)[0][:60]
-    'WARNING: the contact wire is lifted by up to 2.5 m, more than'
+    'WARNING: the contact wire is lifted by up to 2.5 m, more tha'
     """
     limit_m = VALID_UPLIFT_SHARE_OF_SYSTEM_HEIGHT * system_height_m
     if not max_uplift_m > limit_m:
