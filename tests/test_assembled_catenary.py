@@ -1,0 +1,298 @@
+"""The assembled catenary (wires, droppers, clamps, steady arms, supports) against estimates made
+here without the model's assembly code: a finite-difference two-string model, string statics,
+rigid-bar mechanics and plain sums of the parameter file's masses."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+import catenary_fmu
+from catenary_fmu.geometry import (CONTACT_V, CONTACT_W, CONTACT_WSLOPE, MESSENGER_W, MESSENGER_WSLOPE)
+from catenary_fmu.parameters import default_parameters
+from catenary_fmu.statics import shape_from_parameters
+from catenary_fmu.structure import build_structure
+
+G = 9.81  # m/s², as EN 50318 models use
+
+
+@pytest.fixture(scope="module")
+def full():
+    """The default (EN 50318 reference) catenary, 10 spans: parameters, structure, static shape."""
+    p = default_parameters()
+    s = build_structure(p)
+    return p, s, shape_from_parameters(s, p)
+
+
+def kink_force(p, support_is_at_an_end=False):
+    """Lateral pull-off P of the zig-zag contact wire at a support: T times the change of its
+    slope, ±2a/L on either side of an interior support (the wire runs straight beyond the ends)."""
+    change = 4.0 * p["geometry.stagger_m"] / p["geometry.span_length_m"]
+    return p["contact_wire.tension_N"] * change * (0.5 if support_is_at_an_end else 1.0)
+
+
+# -- natural frequencies ------------------------------------------------------------------------
+
+def two_string_frequencies(p, count, spacing_m=0.5):
+    """Lowest vertical natural frequencies [Hz] of a finite-difference model written from the
+    parameter file alone: two tensioned strings on a uniform grid (lumped wire mass), droppers as
+    springs with their clamp masses, messenger supports as springs, each steady arm a vertical
+    spring P/L with the tip mass m/3 of a uniform bar hinged at its other end; pinned anchors."""
+    span, n_spans = p["geometry.span_length_m"], p["geometry.n_spans"]
+    end = p["geometry.termination_length_m"]
+    x = np.arange(-end, n_spans * span + end + 1e-9, spacing_m)
+    n = x.size
+    at = lambda xs: np.rint((np.asarray(xs) + end) / spacing_m).astype(int)
+    rows, cols, vals, mass = [], [], [], np.zeros(2 * n)
+
+    def spring(a, b, k):
+        rows.extend([a, b, a, b]); cols.extend([a, b, b, a]); vals.extend([k, k, -k, -k])
+
+    for offset, wire in ((0, "messenger_wire"), (n, "contact_wire")):
+        k = p[f"{wire}.tension_N"] / spacing_m
+        for i in range(n - 1):
+            spring(offset + i, offset + i + 1, k)
+        mass[offset:offset + n] += p[f"{wire}.linear_mass_kg_per_m"] * spacing_m
+        mass[[offset, offset + n - 1]] -= 0.5 * p[f"{wire}.linear_mass_kg_per_m"] * spacing_m
+    droppers = at((span * np.arange(n_spans)[:, None] + np.array(p["geometry.dropper_positions_m"])).ravel())
+    for j in droppers:
+        spring(j, n + j, p["droppers.stiffness_N_per_m"])
+    mass[droppers] += p["droppers.messenger_clamp_mass_kg"] + 0.5 * p["droppers.mass_kg"]
+    mass[n + droppers] += p["droppers.contact_clamp_mass_kg"] + 0.5 * p["droppers.mass_kg"]
+    supports = at(span * np.arange(n_spans + 1))
+    for k, j in enumerate(supports):
+        rows.append(j); cols.append(j); vals.append(p["messenger_support.vertical_stiffness_N_per_m"])
+        mass[j] += p["messenger_support.mass_kg"]
+        arm = kink_force(p, k in (0, n_spans)) / p["steady_arm.length_m"]
+        rows.append(n + j); cols.append(n + j); vals.append(arm)
+        mass[n + j] += p["steady_arm.mass_kg"] / 3.0
+    free = np.setdiff1d(np.arange(2 * n), [0, n - 1, n, 2 * n - 1])
+    k = sp.csr_matrix((vals, (rows, cols)), shape=(2 * n, 2 * n))[free][:, free]
+    eig = spla.eigsh(k.tocsc(), k=count, M=sp.diags(mass[free]).tocsc(), sigma=0.0, return_eigenvectors=False)
+    return np.sort(np.sqrt(eig)) / (2 * np.pi)
+
+
+def model_vertical_frequencies(p, count):
+    s = build_structure(p)
+    vertical = np.isin(np.arange(s.n_dofs) % 8, [MESSENGER_W, MESSENGER_WSLOPE, CONTACT_W, CONTACT_WSLOPE]) & s.free
+    k, m = s.stiffness[vertical][:, vertical], s.mass[vertical][:, vertical]
+    eig = spla.eigsh(k.tocsc(), k=count, M=m.tocsc(), sigma=0.0, return_eigenvectors=False)
+    return np.sort(np.sqrt(eig)) / (2 * np.pi)
+
+
+def test_lowest_natural_frequencies_match_an_independent_two_string_model():
+    """Horizontal steady arms, so that the vertical plane is on its own. The lowest band is one
+    mode per span just below the string estimate √((T_c+T_m)/(ρ_c+ρ_m))/(2 L) ≈ 1.02 Hz, then a gap.
+    The C¹ Hermite elements cannot bend sharply at a dropper clamp and make the structure up to
+    0.6 % stiffer at 100 elements per span (0.2 % at 200): hence 1 %."""
+    p = default_parameters().with_overrides({"steady_arm.inclination_rad": 0.0})
+    model, independent = model_vertical_frequencies(p, 30), two_string_frequencies(p, 30)
+    assert np.abs(model / independent - 1.0).max() < 0.01
+    string = np.sqrt((p["contact_wire.tension_N"] + p["messenger_wire.tension_N"])
+                     / (p["contact_wire.linear_mass_kg_per_m"] + p["messenger_wire.linear_mass_kg_per_m"])) / 120.0
+    band = model[model < string]
+    assert band.size == p["geometry.n_spans"] and band.min() > 0.8 * string
+    assert model[band.size] > 1.4 * string  # the gap above the first band
+
+
+def test_sloping_steady_arms_couple_the_planes():
+    s = build_structure(default_parameters())
+    vertical = np.isin(np.arange(s.n_dofs) % 8, [MESSENGER_W, MESSENGER_WSLOPE, CONTACT_W, CONTACT_WSLOPE])
+    coupling = s.stiffness[vertical][:, ~vertical]
+    assert coupling.nnz > 0 and abs(coupling).max() > 1e4  # k_ax sin β cos β ≈ 1.4e6 N/m
+
+
+# -- wave speed -----------------------------------------------------------------------------------
+
+def test_a_pulse_on_the_contact_wire_travels_at_the_wave_speed_of_the_clamp_loaded_wire():
+    """A right-going pulse (Gaussian, 3 m) on the contact wire of the assembled catenary (Newmark,
+    0.1 ms, no contact): its peak passes two points 30 m apart at √(T/ρ') with ρ' the wire's mass
+    plus its clamps' and half its droppers' spread over the span (120.0 m/s; √(T/ρ) = 121.7 m/s),
+    within 1.5 % (the clamps scatter part of the pulse back)."""
+    p = default_parameters().with_overrides({"geometry.n_spans": 4, "solver.integrator": "newmark",
+                                              "solver.time_step_s": 1e-4})
+    cat = catenary_fmu.build(p)
+    lay = cat.structure.layout
+    loaded = p["contact_wire.linear_mass_kg_per_m"] + len(p["geometry.dropper_positions_m"]) * (
+        p["droppers.contact_clamp_mass_kg"] + 0.5 * p["droppers.mass_kg"]) / p["geometry.span_length_m"]
+    speed = np.sqrt(p["contact_wire.tension_N"] / loaded)
+    state = cat.state_at_rest()
+    nodes = np.arange(lay.n_nodes)
+    pulse = 1e-3 * np.exp(-((lay.x - 100.0) / 3.0) ** 2)
+    slope = -2.0 * (lay.x - 100.0) / 9.0 * pulse
+    state.displacement[lay.dof(nodes, CONTACT_W)] += pulse
+    state.displacement[lay.dof(nodes, CONTACT_WSLOPE)] += slope
+    state.velocity[lay.dof(nodes, CONTACT_W)] = -speed * slope
+    probes = lay.dof(np.searchsorted(lay.x, [120.0, 150.0]), CONTACT_W)
+    static = cat.shape.displacement[probes]
+    seen = []
+    for _ in range(5000):
+        state, _ = cat.step(state, 10.0, -1e3)  # head far below the wire
+        seen.append(state.displacement[probes] - static)
+    peak_times = 1e-4 * (1 + np.argmax(np.array(seen), axis=0))
+    assert 30.0 / (peak_times[1] - peak_times[0]) == pytest.approx(speed, rel=0.015)
+
+
+# -- steady arms ----------------------------------------------------------------------------------
+
+def tensioned_wire_diagonal(p, wire, lengths):
+    """Vertical (or lateral) displacement–displacement stiffness of a node of a tensioned beam
+    between elements of the given lengths: 12 EI/h³ + 6 T/(5 h) per element (textbook Hermite)."""
+    h = np.asarray(lengths)
+    return float(np.sum(12.0 * p[f"{wire}.bending_stiffness_Nm2"] / h**3 + 1.2 * p[f"{wire}.tension_N"] / h))
+
+
+def arm_block(full, which):
+    """The steady arm's share of the (lateral, vertical) block of an interior registration node."""
+    p, s, _ = full
+    lay = s.layout
+    node = lay.support_nodes[lay.n_spans // 2]
+    dofs = [lay.dof(node, CONTACT_V), lay.dof(node, CONTACT_W)]
+    lengths = lay.x[node + 1] - lay.x[node], lay.x[node] - lay.x[node - 1]
+    if which == "stiffness":
+        wire = tensioned_wire_diagonal(p, "contact_wire", lengths) * np.eye(2)
+        return s.unconstrained_stiffness[dofs][:, dofs].toarray() - wire
+    wire = p["contact_wire.linear_mass_kg_per_m"] * 156.0 / 420.0 * sum(lengths) * np.eye(2)
+    return s.mass[dofs][:, dofs].toarray() - wire
+
+
+def principal(block):
+    values, vectors = np.linalg.eigh(block)
+    return values, vectors
+
+
+def test_steady_arm_tip_stiffness_is_the_kink_force_over_its_length_across_a_stiff_axis(full):
+    """A rigid arm hinged at the cantilever, pulled by the kink force P: transverse stiffness P/L
+    (≈ 267 N/m), along the arm EA/L; the soft direction is tilted by the arm's slope from vertical."""
+    p, _, _ = full
+    (soft, stiff), vectors = principal(arm_block(full, "stiffness"))
+    assert soft == pytest.approx(kink_force(p) / p["steady_arm.length_m"], rel=1e-6)
+    assert stiff == pytest.approx(p["steady_arm.axial_stiffness_N_per_m"], rel=1e-9)
+    tilt = np.arctan2(abs(vectors[0, 0]), abs(vectors[1, 0]))
+    assert tilt == pytest.approx(p["steady_arm.inclination_rad"], rel=1e-6)
+
+
+def test_steady_arm_inertia_is_that_of_a_bar_about_its_hinge(full):
+    """Uniform bar of mass m, length L, turning about one end: J = m L²/3, i.e. a mass m/3 at the
+    tip moving across the arm, none along it."""
+    p, _, _ = full
+    (along, across), vectors = principal(arm_block(full, "mass"))
+    assert along == pytest.approx(0.0, abs=1e-12)
+    assert across == pytest.approx(p["steady_arm.mass_kg"] / 3.0, rel=1e-9)
+    assert np.arctan2(abs(vectors[0, 1]), abs(vectors[1, 1])) == pytest.approx(p["steady_arm.inclination_rad"],
+                                                                                 rel=1e-6)
+
+
+def test_steady_arm_length_sets_its_stiffness_and_an_end_support_pulls_half(full):
+    p, s, _ = full
+    longer = build_structure(p.with_overrides({"steady_arm.length_m": 2.0}))
+    assert longer.arm_stiffness[5] == pytest.approx(s.arm_stiffness[5] / 2.0, rel=1e-12)
+    assert s.arm_stiffness[0] == pytest.approx(kink_force(p, True) / p["steady_arm.length_m"], rel=1e-6)
+    assert s.arm_stiffness[-1] == pytest.approx(s.arm_stiffness[0], rel=1e-12)
+
+
+# -- masses and weights --------------------------------------------------------------------------
+
+WIRES = {"messenger": (MESSENGER_W, "messenger_wire", "droppers.messenger_clamp_mass_kg"),
+         "contact": (CONTACT_W, "contact_wire", "droppers.contact_clamp_mass_kg")}
+
+
+def wire_length_and_end_elements(p, s):
+    lay = s.layout
+    return lay.x[-1] - lay.x[0], lay.x[1] - lay.x[0], lay.x[-1] - lay.x[-2]
+
+
+@pytest.mark.parametrize("wire", sorted(WIRES))
+def test_total_mass_of_each_wire_with_its_clamps_droppers_and_arms(full, wire):
+    """Kinetic energy of a unit vertical translation of one wire, 2 T = Σ masses moving with it:
+    the wire (the two end elements only half-move, as their anchors are held: 156/420 of their mass),
+    its clamps and half of each dropper, and for the contact wire each arm's tip mass m/3 cos²β."""
+    p, s, _ = full
+    component, name, clamp = WIRES[wire]
+    lay = s.layout
+    unit = np.zeros(s.n_dofs)
+    unit[lay.dof(np.arange(1, lay.n_nodes - 1), component)] = 1.0
+    length, first, last = wire_length_and_end_elements(p, s)
+    rho = p[f"{name}.linear_mass_kg_per_m"]
+    expected = rho * (length - first - last) + rho * (first + last) * 156.0 / 420.0
+    expected += lay.dropper_nodes.size * (p[clamp] + 0.5 * p["droppers.mass_kg"])
+    if wire == "contact":
+        expected += lay.support_nodes.size * p["steady_arm.mass_kg"] / 3.0 * np.cos(p["steady_arm.inclination_rad"]) ** 2
+    else:
+        expected += lay.support_nodes.size * p["messenger_support.mass_kg"]
+    assert unit @ (s.mass @ unit) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("wire", sorted(WIRES))
+def test_weight_on_each_wire(full, wire):
+    """Gravity on one wire's free nodes: its weight less the half end elements the anchors take,
+    its clamps and half-droppers, and for the contact wire half of each steady arm."""
+    p, s, _ = full
+    component, name, clamp = WIRES[wire]
+    length, first, last = wire_length_and_end_elements(p, s)
+    lay = s.layout
+    expected = p[f"{name}.linear_mass_kg_per_m"] * (length - 0.5 * (first + last))
+    expected += lay.dropper_nodes.size * (p[clamp] + 0.5 * p["droppers.mass_kg"])
+    if wire == "contact":
+        expected += lay.support_nodes.size * 0.5 * p["steady_arm.mass_kg"]
+    assert -s.gravity_load[lay.dof(np.arange(lay.n_nodes), component)].sum() == pytest.approx(G * expected, rel=1e-12)
+
+
+# -- statics: support reactions and dropper forces ----------------------------------------------------
+
+def reactions(full):
+    """Vertical force each messenger support and each steady arm exerts on the wires [N]."""
+    p, s, shape = full
+    lay, d = s.layout, shape.displacement
+    messenger = -p["messenger_support.vertical_stiffness_N_per_m"] * d[lay.dof(s.arm_nodes, MESSENGER_W)]
+    tip = np.stack([d[lay.dof(s.arm_nodes, CONTACT_V)], d[lay.dof(s.arm_nodes, CONTACT_W)]], axis=1)
+    across = s.arm_transverse
+    along = np.stack([across[:, 1], -across[:, 0]], axis=1)
+    arm = (s.arm_stiffness * (shape.arm_offset - np.einsum("ai,ai->a", across, tip)) * across[:, 1]
+           - p["steady_arm.axial_stiffness_N_per_m"] * np.einsum("ai,ai->a", along, tip) * along[:, 1])
+    return messenger, arm
+
+
+def span_weight(p):
+    per_span = len(p["geometry.dropper_positions_m"])
+    return G * (p["geometry.span_length_m"] * (p["contact_wire.linear_mass_kg_per_m"]
+                                                + p["messenger_wire.linear_mass_kg_per_m"])
+                + per_span * (p["droppers.mass_kg"] + p["droppers.contact_clamp_mass_kg"]
+                              + p["droppers.messenger_clamp_mass_kg"]))
+
+
+def test_each_interior_support_carries_one_span_and_half_its_arm(full):
+    """Away from the terminations the structure repeats span by span, so each support carries the
+    weight of one span plus the half of its steady arm that hangs on the wire; mirror-symmetric."""
+    p, s, _ = full
+    messenger, arm = reactions(full)
+    total = messenger + arm
+    interior = slice(2, p["geometry.n_spans"] - 1)
+    assert total[interior] == pytest.approx(span_weight(p) + 0.5 * G * p["steady_arm.mass_kg"], rel=1e-6)
+    assert total == pytest.approx(total[::-1], rel=1e-9)
+
+
+def test_steady_arm_carries_the_contact_wire_halfway_to_the_nearest_droppers(full):
+    """A level string loaded uniformly and held at points carries at each point the weight of half
+    of its neighbouring segments: the arm takes the contact wire from 55 m to 65 m, halved, plus half
+    its own weight (EI shifts a few newtons-per-thousand)."""
+    p, s, _ = full
+    _, arm = reactions(full)
+    positions = p["geometry.dropper_positions_m"]
+    reach = 0.5 * (positions[0] + p["geometry.span_length_m"] - positions[-1])
+    expected = G * (p["contact_wire.linear_mass_kg_per_m"] * reach + 0.5 * p["steady_arm.mass_kg"])
+    assert arm[2:-2] == pytest.approx(expected, rel=3e-3)
+
+
+def test_each_dropper_carries_its_share_of_the_contact_wire_and_its_clamp(full):
+    """Likewise each dropper holds the contact wire halfway to its neighbours, its contact clamp and
+    half its own mass (the other half hangs on the messenger)."""
+    p, s, shape = full
+    positions = np.array(p["geometry.dropper_positions_m"])
+    neighbours = np.concatenate([[0.0], positions, [p["geometry.span_length_m"]]])
+    reach = 0.5 * (neighbours[2:] - neighbours[:-2])
+    expected = G * (p["contact_wire.linear_mass_kg_per_m"] * reach + p["droppers.contact_clamp_mass_kg"]
+                    + 0.5 * p["droppers.mass_kg"])
+    central_span = shape.dropper_tension.reshape(p["geometry.n_spans"], -1)[p["geometry.n_spans"] // 2]
+    assert central_span == pytest.approx(expected, rel=2e-3)
