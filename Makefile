@@ -1,7 +1,7 @@
 VENV ?= .venv
 PYTHON ?= python3
 
-.PHONY: install run validate presag test test-all bench fmus clean
+.PHONY: install run validate presag test test-all bench fmus clean accept-reference mutants
 
 install: $(VENV)/.installed
 
@@ -35,6 +35,23 @@ bench: $(VENV)/.installed fmus
 fmus: $(VENV)/.installed
 	$(VENV)/bin/python -m pantocat.fmubuild --out fmus
 
+# Review and accept a deliberate change of the committed EN 50318 results (tests/reference/en50318.json):
+# runs every case, prints each statistic that moved, rewrites the file (then: git diff tests/reference).
+accept-reference: $(VENV)/.installed fmus
+	$(VENV)/bin/python tests/reference/accept.py
+
+# Mutation testing (mutmut, extra `mutation`) of the modules and with the fast tests listed in
+# pyproject.toml [tool.mutmut]; MUTANTS='catenary_fmu.structure*' restricts it to some mutants.
+# Prints every surviving mutant (README, "Testing").
+MUTANTS ?=
+mutants: $(VENV)/.mutation
+	$(VENV)/bin/mutmut run $(MUTANTS)
+	$(VENV)/bin/mutmut results
+
+$(VENV)/.mutation: $(VENV)/.installed
+	$(VENV)/bin/python -m pip install -e '.[test,mutation]'
+	touch $@
+
 clean:
-	rm -rf out build fmus .pytest_cache src/*.egg-info
+	rm -rf out build fmus mutants .pytest_cache src/*.egg-info
 	find src tests -name __pycache__ -type d -prune -exec rm -rf {} +

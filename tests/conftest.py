@@ -1,9 +1,12 @@
 """Shared fixtures: parameter sets and small catenaries that keep the suite fast."""
 from __future__ import annotations
 
+import json
 import os
+import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -40,3 +43,51 @@ def built_fmus(tmp_path_factory):
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     return {name: out / f"{name}.fmu" for name in ("Catenary", "Pantograph")}
+
+
+@pytest.fixture(scope="session")
+def project_tree(built_fmus, tmp_path_factory):
+    """A copy of scenarios/ beside the built FMUs, as the scenarios reference them (../fmus/*.fmu)."""
+    tree = tmp_path_factory.mktemp("tree")
+    shutil.copytree(ROOT / "scenarios", tree / "scenarios")
+    (tree / "fmus").mkdir()
+    for path in built_fmus.values():
+        shutil.copy(path, tree / "fmus" / path.name)
+    return tree
+
+
+@dataclass(frozen=True)
+class Validation:
+    """One `pantocat validate en50318` run of a case of tests/reference/cases.py, end to end."""
+    exit_code: int
+    report: dict
+    out_dir: Path
+
+
+def _validate(case: str, tmp_path_factory) -> Validation:
+    from pantocat.cli import main
+    from reference.cases import validate_argv
+    out = tmp_path_factory.mktemp(f"validate_{case}")
+    code = main(validate_argv(case, out))
+    return Validation(code, json.loads((out / "report.json").read_text()), out)
+
+
+@pytest.fixture(scope="session")
+def standalone_validation(tmp_path_factory):
+    """`pantocat validate en50318`: the full reference case at 250 and 300 km/h, standalone."""
+    return _validate("standalone", tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def fmu_validation(project_tree, tmp_path_factory):
+    """`pantocat validate en50318 --via fmu`: the same through the FMUs and the master."""
+    import pantocat.validation
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pantocat.validation, "SCENARIO", project_tree / "scenarios" / "en50318_250kmh.ssd")
+        return _validate("fmu", tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def small_validation(tmp_path_factory):
+    """Four spans at 250 and 300 km/h, standalone (a second or two each)."""
+    return _validate("standalone_4_spans", tmp_path_factory)

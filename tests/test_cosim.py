@@ -8,29 +8,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from catenary_fmu.parameters import default_parameters as catenary_defaults
 from pantocat.cli import main
 from pantocat.cosim import run_scenario
-from pantocat.standalone import simulate
-from pantograph_fmu.parameters import default_parameters as pantograph_defaults
-
-from conftest import ROOT
-
-
-@pytest.fixture(scope="session")
-def project_tree(built_fmus, tmp_path_factory):
-    """A copy of scenarios/ beside the built FMUs, as the scenarios reference them (../fmus/*.fmu)."""
-    tree = tmp_path_factory.mktemp("tree")
-    shutil.copytree(ROOT / "scenarios", tree / "scenarios")
-    (tree / "fmus").mkdir()
-    for path in built_fmus.values():
-        shutil.copy(path, tree / "fmus" / path.name)
-    return tree
 
 
 @pytest.fixture(scope="module")
-def standalone_250():
-    return simulate(catenary_defaults(), pantograph_defaults().with_overrides({"run.speed_kmh": 250.0})).history
+def standalone_250(standalone_validation):
+    """The standalone solver's history of the full 250 km/h reference run (the validation's CSV)."""
+    return pd.read_csv(standalone_validation.out_dir / "en50318_250kmh.csv")
 
 
 def test_co_simulation_converges_to_the_strongly_coupled_solver(project_tree, tmp_path, standalone_250):
