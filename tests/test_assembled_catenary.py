@@ -17,10 +17,19 @@ from catenary_fmu.structure import build_structure
 G = 9.81  # m/s², as EN 50318 models use
 
 
-@pytest.fixture(scope="module")
-def full():
-    """The default (EN 50318 reference) catenary, 10 spans: parameters, structure, static shape."""
-    p = default_parameters()
+# Other values of every steady-arm, support and clamp setting, so that no formula passes by
+# the accident of a default (a length of 1 m, a support mass of 0, ...).
+VARIED = {"steady_arm.mass_kg": 2.0, "steady_arm.length_m": 1.5, "steady_arm.inclination_rad": -0.2,
+          "steady_arm.axial_stiffness_N_per_m": 5e6, "messenger_support.mass_kg": 0.5,
+          "messenger_support.vertical_stiffness_N_per_m": 2e5, "contact_wire.bending_stiffness_Nm2": 150.0,
+          "messenger_wire.bending_stiffness_Nm2": 130.0, "droppers.contact_clamp_mass_kg": 0.12,
+          "droppers.mass_kg": 0.2}
+
+
+@pytest.fixture(scope="module", params=["reference", "varied"])
+def full(request):
+    """10 spans, the EN 50318 reference catenary or VARIED: parameters, structure, static shape."""
+    p = default_parameters().with_overrides({} if request.param == "reference" else VARIED)
     s = build_structure(p)
     return p, s, shape_from_parameters(s, p)
 
@@ -170,7 +179,7 @@ def test_steady_arm_tip_stiffness_is_the_kink_force_over_its_length_across_a_sti
     assert soft == pytest.approx(kink_force(p) / p["steady_arm.length_m"], rel=1e-6)
     assert stiff == pytest.approx(p["steady_arm.axial_stiffness_N_per_m"], rel=1e-9)
     tilt = np.arctan2(abs(vectors[0, 0]), abs(vectors[1, 0]))
-    assert tilt == pytest.approx(p["steady_arm.inclination_rad"], rel=1e-6)
+    assert tilt == pytest.approx(abs(p["steady_arm.inclination_rad"]), rel=1e-6)
 
 
 def test_steady_arm_inertia_is_that_of_a_bar_about_its_hinge(full):
@@ -180,13 +189,13 @@ def test_steady_arm_inertia_is_that_of_a_bar_about_its_hinge(full):
     (along, across), vectors = principal(arm_block(full, "mass"))
     assert along == pytest.approx(0.0, abs=1e-12)
     assert across == pytest.approx(p["steady_arm.mass_kg"] / 3.0, rel=1e-9)
-    assert np.arctan2(abs(vectors[0, 1]), abs(vectors[1, 1])) == pytest.approx(p["steady_arm.inclination_rad"],
-                                                                                 rel=1e-6)
+    assert np.arctan2(abs(vectors[0, 1]), abs(vectors[1, 1])) == pytest.approx(
+        abs(p["steady_arm.inclination_rad"]), rel=1e-6)
 
 
 def test_steady_arm_length_sets_its_stiffness_and_an_end_support_pulls_half(full):
     p, s, _ = full
-    longer = build_structure(p.with_overrides({"steady_arm.length_m": 2.0}))
+    longer = build_structure(p.with_overrides({"steady_arm.length_m": 2.0 * p["steady_arm.length_m"]}))
     assert longer.arm_stiffness[5] == pytest.approx(s.arm_stiffness[5] / 2.0, rel=1e-12)
     assert s.arm_stiffness[0] == pytest.approx(kink_force(p, True) / p["steady_arm.length_m"], rel=1e-6)
     assert s.arm_stiffness[-1] == pytest.approx(s.arm_stiffness[0], rel=1e-12)
