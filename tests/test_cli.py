@@ -12,6 +12,8 @@ import catenary_fmu
 import pantocat.cli
 from catenary_fmu.parameters import default_parameters as catenary_defaults
 from pantocat.cli import main, speed_notes
+from pantocat.en50318 import check
+from reference.cases import differences, load_reference, statistics_by_speed
 from pantocat.validation import ValidationInterrupted
 
 SMALL = ["--set", "catenary.geometry.n_spans=4"]
@@ -159,7 +161,11 @@ def test_small_validation_run_writes_report_history_and_figures(tmp_path, capsys
     code = main(["validate", "en50318", "--speed", "250", "--no-progress", "--out", str(out),
                  "--json", str(report_path)] + SMALL)
     report = json.loads(report_path.read_text())
-    assert code == (0 if report["pass"] else 1)
+    # the statistics and so the verdict of this case are pinned in tests/reference (4 spans)
+    reference = load_reference()["cases"]["standalone_4_spans"]
+    assert not differences({"250": reference["250"]}, statistics_by_speed(report))
+    expected = all(check(reference["250"], 250).values())
+    assert report["pass"] is expected and code == (0 if expected else 1)
     [run] = report["runs"]
     assert run["speed_kmh"] == 250.0 and run["via"] == "standalone"
     assert 100.0 < run["statistics"]["mean_N"] < 130.0  # the uplift is 120 N

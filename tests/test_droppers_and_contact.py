@@ -51,10 +51,23 @@ def test_every_step_ends_with_a_consistent_active_set(small_catenary_params):
     assert np.all(t[state.slack] <= 0) and np.all(np.delete(t, state.slack) >= 0)
 
 
-def test_contact_force_is_the_penalty_law(small_catenary_params):
-    cat, state, results = pushed_up(small_catenary_params, 0.02, steps=5)
-    r = results[-1]
-    assert r.force_N == pytest.approx(cat.contact_stiffness * (r.head_height_m - r.wire_height_m), rel=1e-9)
+@pytest.mark.parametrize("penalty", [50000.0, 20000.0])
+@pytest.mark.parametrize("compliance", [0.0, 2e-4])
+def test_contact_force_is_the_penalty_law(small_catenary_params, penalty, compliance):
+    """F = k_c (z_head − z_wire), with the wire's height interpolated here from the step's own
+    displacements (not the solver's report of it) and the head where the caller's law puts it:
+    z_head = z_free − compliance·F."""
+    cat = catenary_fmu.build(small_catenary_params.with_overrides({"contact.penalty_stiffness_N_per_m": penalty}))
+    state = cat.state_at_rest()
+    x = 150.3
+    head_free = cat.wire_height(cat.shape.displacement, x) + 0.02
+    for _ in range(5):
+        state, contact = cat.step(state, x, head_free, compliance)
+    head = head_free - compliance * contact.force_N
+    wire = cat.wire_height(state.displacement, x)
+    assert contact.force_N > 50.0
+    assert contact.force_N == pytest.approx(penalty * (head - wire), rel=1e-9)
+    assert contact.head_height_m == pytest.approx(head, abs=1e-15)
 
 
 def test_contact_is_lost_when_the_head_is_below_the_wire(small_catenary_params):

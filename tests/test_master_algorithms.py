@@ -171,12 +171,45 @@ def test_iterated_coupling_recovers_second_order(oscillator):
     assert errors[1] < errors_j[0] / 20
 
 
-def test_gauss_seidel_order_matters(oscillator):
-    _s, _t, ab, _ = run(oscillator, algorithm="gauss-seidel", order=("A", "B"))
-    _s, _t, ba, _ = run(oscillator, algorithm="gauss-seidel", order="B A")
-    _s, _t, jac, _ = run(oscillator, algorithm="jacobi")
-    assert np.max(np.abs(ab - ba)) > 1e-4
-    assert np.max(np.abs(ab - jac)) > 1e-4
+def sequential_coupling(first, h, n):
+    """The two oscillator FMUs' own steps (tests/master_fmus) coupled by hand, no master:
+    Jacobi (``first=None``) sets both inputs from the outputs at the step start; Gauss–Seidel
+    steps ``first`` and hands its new output to the other before that one steps."""
+    trapezoid = lambda x, v, a0, f1, stiffness, m=1.0: _trapezoid(x, v, a0, f1, stiffness, h, m)
+    x1, v1, x2, v2 = X10, 0.0, 0.0, 0.0
+    f_start, xin_start = KC * (x2 - x1), x1  # the initialization's consistent inputs
+    out = [x1]
+    for _ in range(n):
+        if first == "B":
+            x2_new, v2 = trapezoid(x2, v2, (KC * xin_start - (K2 + KC) * x2) / M2, KC * x1, K2 + KC, M2)
+            force = KC * (x2_new - x1)
+        else:  # Jacobi reads B's force before B's input moves on: with the input it stepped with
+            force = KC * (x2 - (x1 if first == "A" else xin_start))
+        x1_new, v1 = trapezoid(x1, v1, (f_start - K1 * x1) / M1, force, K1, M1)
+        if first != "B":
+            x_in = x1_new if first == "A" else x1
+            x2_new, v2 = trapezoid(x2, v2, (KC * xin_start - (K2 + KC) * x2) / M2, KC * x_in, K2 + KC, M2)
+            xin_start = x_in
+        else:
+            xin_start = x1
+        f_start = force
+        x1, x2 = x1_new, x2_new
+        out.append(x1)
+    return np.array(out)
+
+
+def _trapezoid(x, v, a0, f1, stiffness, h, m):
+    """One trapezoidal step of m x'' = f(t) − k x with the force f1 at the step end, as the FMUs do."""
+    x_new = (x + h * v + 0.25 * h * h * (a0 + f1 / m)) / (1.0 + 0.25 * h * h * stiffness / m)
+    return x_new, v + 0.5 * h * (a0 + (f1 - stiffness * x_new) / m)
+
+
+@pytest.mark.parametrize("algorithm, order, first", [("gauss-seidel", ("A", "B"), "A"),
+                                                     ("gauss-seidel", "B A", "B"), ("jacobi", None, None)])
+def test_each_order_of_the_sweep_is_the_hand_coupled_sequence(oscillator, algorithm, order, first):
+    settings = {"algorithm": algorithm} if order is None else {"algorithm": algorithm, "order": order}
+    _s, t, x1, _ = run(oscillator, **settings)
+    assert np.max(np.abs(x1 - sequential_coupling(first, t[1] - t[0], len(t) - 1))) < 1e-13
 
 
 def test_aitken_needs_fewer_iterations_than_constant_relaxation_on_a_stiff_coupling(fmus, tmp_path):
@@ -437,11 +470,14 @@ def test_a_callable_sink_gets_dicts(oscillator):
 
 
 def test_parameter_overrides(oscillator):
-    base = master.simulate(oscillator, stop_time=0.5).results
-    changed = master.simulate(oscillator, stop_time=0.5,
-                              parameter_overrides={"A.k": "20", "A.x0": 0.2}).results
-    assert changed.column("A.x")[0] == 0.2
-    assert base.column("A.x")[-1] != changed.column("A.x")[-1]
+    """The system is linear: twice the initial displacement is twice the run, exactly as long as
+    nothing else changes; the stiffness override then changes the run beyond that."""
+    base = np.array(master.simulate(oscillator, stop_time=0.5).results.column("A.x"))
+    doubled = master.simulate(oscillator, stop_time=0.5, parameter_overrides={"A.x0": 0.2}).results
+    assert np.allclose(doubled.column("A.x"), 2.0 * base, rtol=1e-12, atol=1e-15)
+    stiffer = master.simulate(oscillator, stop_time=0.5, parameter_overrides={"A.k": "20", "A.x0": 0.2}).results
+    assert stiffer.column("A.x")[0] == 0.2
+    assert np.max(np.abs(np.array(stiffer.column("A.x")) - 2.0 * base)) > 1e-3
 
 
 def test_iterated_needs_fmu_state(tmp_path):

@@ -1,6 +1,8 @@
 """Parameter files: every entry has a source; bad values are refused with the key named."""
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from catenary_fmu.parameters import check_consistency, default_parameters as catenary_defaults
@@ -8,13 +10,31 @@ from modelkit.parameters import ParameterError, ParameterSet
 from pantograph_fmu.parameters import default_parameters as pantograph_defaults
 
 
+# The unit suffixes a parameter's name may end in (SI, as the file's header says).
+UNITS = ("_N", "_m", "_kg", "_kg_per_m", "_Nm2", "_N_per_m", "_Ns_per_m", "_s", "_per_s", "_rad", "_kmh", "_m_per_s")
+# Numbers without a unit, each for its reason; flags and choices are dimensionless by type.
+DIMENSIONLESS = {"geometry.n_spans", "geometry.elements_per_span", "solver.shape_max_iterations",
+                 "solver.max_active_set_iterations", "solver.hht_alpha"}
+# Where a value comes from: a tag of shared/reference/en50318.md, or a stated reference.
+SOURCE = re.compile(r"\[(std|lit|paper|derived|choose)\]|EN 50318|multidomain\.md|issue|published|literature|same scheme|README")
+
+
 @pytest.mark.parametrize("load", [catenary_defaults, pantograph_defaults])
 def test_every_parameter_has_a_source_and_a_unit_or_is_dimensionless(load):
     for name, value, source in load().sources():
-        assert source.strip(), name
-        leaf = name.split(".")[-1]
-        dimensionless = isinstance(value, (bool, str)) or leaf in {"n_spans", "elements_per_span", "shape_max_iterations", "hht_alpha"}
-        assert dimensionless or "_" in leaf, f"{name} has no unit in its name"
+        assert SOURCE.search(source), f"{name}: source {source!r} names no reference or tag"
+        if isinstance(value, (bool, str)) or name in DIMENSIONLESS:
+            continue
+        assert name.endswith(UNITS), f"{name} does not end in a unit ({', '.join(UNITS)})"
+
+
+def test_a_unitless_or_unsourced_entry_would_be_caught():
+    bad = ParameterSet.from_toml_text('[a]\ntension = { value = 1.0, source = "because" }')
+    with pytest.raises(AssertionError, match="names no reference"):
+        test_every_parameter_has_a_source_and_a_unit_or_is_dimensionless(lambda: bad)
+    unitless = ParameterSet.from_toml_text('[a]\ntension = { value = 1.0, source = "[lit]" }')
+    with pytest.raises(AssertionError, match="does not end in a unit"):
+        test_every_parameter_has_a_source_and_a_unit_or_is_dimensionless(lambda: unitless)
 
 
 @pytest.mark.parametrize("name,value,message", [

@@ -45,12 +45,23 @@ def test_restored_state_continues_bit_identically(small_catenary_params, pantogr
 
 
 def test_saved_state_is_not_changed_by_continuing(small_catenary_params):
+    """Saved states share arrays with the live one (State is a value): stepping on, and stepping
+    the saved state itself again, must leave every array and scalar of it as it was."""
     cat = catenary_fmu.build(small_catenary_params)
     state = cat.state_at_rest()
-    saved = state.copy()
-    for _ in range(10):
-        state, _ = cat.step(state, 100.0, 0.1)
-    assert np.array_equal(saved.displacement, cat.shape.displacement)
+    for _ in range(3):
+        state, _ = cat.step(state, 100.0, cat.wire_height(cat.shape.displacement, 100.0) + 0.05)
+    saved, snapshot = state, state.copy()
+    assert saved.contact_force > 0 and saved.velocity.any()  # a state worth corrupting
+    for head in (0.05, 0.06):  # restepping the saved state (a master iterating at frozen time)
+        cat.step(saved, 100.07, cat.wire_height(cat.shape.displacement, 100.07) + head)
+    live = saved
+    for i in range(10):
+        live, _ = cat.step(live, 100.0 + 0.07 * i, 0.1)
+    for name in ("displacement", "velocity", "acceleration", "slack", "slack_correction"):
+        assert np.array_equal(getattr(saved, name), getattr(snapshot, name)), name
+    assert (saved.time, saved.contact_force, saved.contact_position) == (
+        snapshot.time, snapshot.contact_force, snapshot.contact_position)
 
 
 def test_restepping_a_state_reuses_its_prediction_and_equals_a_full_step(small_catenary_params, monkeypatch):
