@@ -255,3 +255,27 @@ def test_format_table_shows_value_range_and_verdict_per_quantity(monkeypatch):
 def test_docstring_examples(module):
     failures, tried = doctest.testmod(module)
     assert tried > 0 and failures == 0
+
+
+def test_a_small_positive_force_is_contact_and_only_zero_or_less_is_loss():
+    def force(t):
+        f = np.full(t.size, 115.0)
+        f[(t >= 1.0) & (t < 1.5)] = 0.5    # touching lightly: contact
+        f[(t >= 2.0) & (t < 2.1)] = 0.0    # no contact: 100 samples of the section's 2001
+        return f
+    assert statistics(synthetic_run(force))["contact_loss_percent"] == pytest.approx(100.0 * 100 / 2001)
+
+
+def test_lowpass_accepts_any_cutoff_below_nyquist_and_names_it_otherwise():
+    assert lowpass(np.ones(200), TIME_STEP_S, cutoff_hz=0.5) == pytest.approx(np.ones(200))
+    with pytest.raises(ValueError, match="Nyquist frequency 500 Hz of a 0.001 s time step"):
+        lowpass(np.ones(200), TIME_STEP_S, cutoff_hz=500.0)
+    with pytest.raises(ValueError, match="between 0 and"):
+        lowpass(np.ones(200), TIME_STEP_S, cutoff_hz=0.0)
+
+
+def test_a_run_that_never_reaches_the_section_is_refused_naming_it():
+    short = synthetic_run(lambda t: 115.0 + 0 * t)
+    short.history = short.history[short.history["position_m"] < 50.0]
+    with pytest.raises(ValueError, match="no samples in the analysed section 60–180 m"):
+        statistics(short)
