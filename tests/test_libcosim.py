@@ -35,7 +35,6 @@ from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 
 from pantocat.cosim import run_scenario  # noqa: E402
 from pantocat.en50318 import lowpass  # noqa: E402
-from test_cosim import project_tree  # noqa: E402,F401  (the fixture)
 
 NS = 1_000_000_000
 STEP_S = 1e-3
