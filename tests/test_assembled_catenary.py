@@ -305,3 +305,13 @@ def test_each_dropper_carries_its_share_of_the_contact_wire_and_its_clamp(full):
                     + 0.5 * p["droppers.mass_kg"])
     central_span = shape.dropper_tension.reshape(p["geometry.n_spans"], -1)[p["geometry.n_spans"] // 2]
     assert central_span == pytest.approx(expected, rel=2e-3)
+
+
+def test_block_tridiagonal_solve_of_the_assembled_matrix_equals_a_sparse_lu(full):
+    """The compiled block solve (numba, not mutated by make mutants) against SuperLU, on the
+    catenary's own effective matrix with its plane-coupling steady arms."""
+    from catenary_fmu.blocksolve import BlockTridiagonal
+    _, s, _ = full
+    k_eff = (4e6 * s.mass + s.stiffness).tocsc()
+    rhs = np.random.default_rng(3).normal(size=(s.n_dofs, 2))
+    assert np.allclose(BlockTridiagonal(k_eff).solve(rhs), spla.splu(k_eff).solve(rhs), rtol=1e-10, atol=1e-14)
