@@ -1,4 +1,5 @@
-"""Shared fixtures: parameter sets and small catenaries that keep the suite fast."""
+"""Shared fixtures: parameter sets, small catenaries that keep the suite fast, the built FMUs, and the
+end-to-end validations (one run of each case per session, shared by the tests that read it)."""
 from __future__ import annotations
 
 import json

@@ -166,16 +166,11 @@ def arm_block(full, which):
     return s.mass[dofs][:, dofs].toarray() - wire
 
 
-def principal(block):
-    values, vectors = np.linalg.eigh(block)
-    return values, vectors
-
-
 def test_steady_arm_tip_stiffness_is_the_kink_force_over_its_length_across_a_stiff_axis(full):
     """A rigid arm hinged at the cantilever, pulled by the kink force P: transverse stiffness P/L
     (≈ 267 N/m), along the arm EA/L; the soft direction is tilted by the arm's slope from vertical."""
     p, _, _ = full
-    (soft, stiff), vectors = principal(arm_block(full, "stiffness"))
+    (soft, stiff), vectors = np.linalg.eigh(arm_block(full, "stiffness"))
     assert soft == pytest.approx(kink_force(p) / p["steady_arm.length_m"], rel=1e-6)
     assert stiff == pytest.approx(p["steady_arm.axial_stiffness_N_per_m"], rel=1e-9)
     tilt = np.arctan2(abs(vectors[0, 0]), abs(vectors[1, 0]))
@@ -186,7 +181,7 @@ def test_steady_arm_inertia_is_that_of_a_bar_about_its_hinge(full):
     """Uniform bar of mass m, length L, turning about one end: J = m L²/3, i.e. a mass m/3 at the
     tip moving across the arm, none along it."""
     p, _, _ = full
-    (along, across), vectors = principal(arm_block(full, "mass"))
+    (along, across), vectors = np.linalg.eigh(arm_block(full, "mass"))
     assert along == pytest.approx(0.0, abs=1e-12)
     assert across == pytest.approx(p["steady_arm.mass_kg"] / 3.0, rel=1e-9)
     assert np.arctan2(abs(vectors[0, 1]), abs(vectors[1, 1])) == pytest.approx(
@@ -207,7 +202,7 @@ WIRES = {"messenger": (MESSENGER_W, "messenger_wire", "droppers.messenger_clamp_
          "contact": (CONTACT_W, "contact_wire", "droppers.contact_clamp_mass_kg")}
 
 
-def wire_length_and_end_elements(p, s):
+def wire_length_and_end_elements(s):
     lay = s.layout
     return lay.x[-1] - lay.x[0], lay.x[1] - lay.x[0], lay.x[-1] - lay.x[-2]
 
@@ -222,7 +217,7 @@ def test_total_mass_of_each_wire_with_its_clamps_droppers_and_arms(full, wire):
     lay = s.layout
     unit = np.zeros(s.n_dofs)
     unit[lay.dof(np.arange(1, lay.n_nodes - 1), component)] = 1.0
-    length, first, last = wire_length_and_end_elements(p, s)
+    length, first, last = wire_length_and_end_elements(s)
     rho = p[f"{name}.linear_mass_kg_per_m"]
     expected = rho * (length - first - last) + rho * (first + last) * 156.0 / 420.0
     expected += lay.dropper_nodes.size * (p[clamp] + 0.5 * p["droppers.mass_kg"])
@@ -239,7 +234,7 @@ def test_weight_on_each_wire(full, wire):
     its clamps and half-droppers, and for the contact wire half of each steady arm."""
     p, s, _ = full
     component, name, clamp = WIRES[wire]
-    length, first, last = wire_length_and_end_elements(p, s)
+    length, first, last = wire_length_and_end_elements(s)
     lay = s.layout
     expected = p[f"{name}.linear_mass_kg_per_m"] * (length - 0.5 * (first + last))
     expected += lay.dropper_nodes.size * (p[clamp] + 0.5 * p["droppers.mass_kg"])

@@ -9,15 +9,15 @@ import pytest
 import catenary_fmu
 from catenary_fmu.geometry import CONTACT_V, CONTACT_VSLOPE
 from catenary_fmu.initial import StaticContactSolver
+from catenary_fmu.parameters import default_parameters as catenary_defaults
 from pantograph_fmu.lumped import LumpedPantograph, PantographDynamics
-from pantograph_fmu.parameters import default_parameters as pantograph_defaults
 from modelkit.integrators import GeneralizedAlpha
+from pantograph_fmu.parameters import default_parameters as pantograph_defaults
 
 
 @pytest.fixture(scope="module")
-def catenary(request):
-    from catenary_fmu.parameters import default_parameters
-    return catenary_fmu.build(default_parameters().with_overrides({"geometry.n_spans": 4}))
+def catenary():
+    return catenary_fmu.build(catenary_defaults().with_overrides({"geometry.n_spans": 4}))
 
 
 def contact_load(cat, x):
@@ -52,8 +52,7 @@ def test_no_static_contact_below_the_wire(catenary):
 def test_hht_keeps_a_static_contact_at_rest(catenary):
     """HHT-α weights the forces at the step's start by α: the contact force of the state stepped
     from must be among them, or a catenary in static contact would start to move."""
-    from catenary_fmu.parameters import default_parameters
-    cat = catenary_fmu.build(default_parameters().with_overrides({"geometry.n_spans": 4, "solver.integrator": "hht",
+    cat = catenary_fmu.build(catenary_defaults().with_overrides({"geometry.n_spans": 4, "solver.integrator": "hht",
                                                                   "solver.hht_alpha": 0.2}))
     x = 150.3
     head = cat.wire_height(cat.shape.displacement, x) + 0.01
