@@ -114,3 +114,22 @@ def test_external_load_is_the_equations_of_motion():
     pushed = model.static_position(118.0, model.external_load(head_force=5.0)) - model.static_position(118.0)
     assert pushed == pytest.approx([5.0 / p["frame.stiffness_N_per_m"] + 5.0 / p["head.stiffness_N_per_m"],
                                     5.0 / p["frame.stiffness_N_per_m"]], rel=1e-12)
+
+
+def test_dropper_tension_is_the_static_weight_share_at_rest_and_zero_when_slack(catenary):
+    """At rest each dropper of a central span carries the contact wire halfway to its neighbours,
+    its contact clamp and half its own mass (as the shape's tensions); a slack dropper carries nothing."""
+    p = catenary_defaults()
+    per_span = len(p["geometry.dropper_positions_m"])
+    at_rest = catenary.dropper_tension(catenary.state_at_rest())[per_span:2 * per_span]
+    positions = np.array(p["geometry.dropper_positions_m"])
+    neighbours = np.concatenate([[0.0], positions, [p["geometry.span_length_m"]]])
+    share = 9.81 * (p["contact_wire.linear_mass_kg_per_m"] * 0.5 * (neighbours[2:] - neighbours[:-2])
+                    + p["droppers.contact_clamp_mass_kg"] + 0.5 * p["droppers.mass_kg"])
+    assert at_rest == pytest.approx(share, rel=3e-3)
+    state = catenary.state_at_rest()
+    for _ in range(5):
+        state, _ = catenary.step(state, 150.3, catenary.wire_height(catenary.shape.displacement, 150.3) + 0.3)
+    tension = catenary.dropper_tension(state)
+    assert state.slack.size > 0 and np.all(tension[state.slack] == 0.0)
+    assert np.all(np.delete(tension, state.slack) > 0.0)
