@@ -133,3 +133,22 @@ def test_dropper_tension_is_the_static_weight_share_at_rest_and_zero_when_slack(
     tension = catenary.dropper_tension(state)
     assert state.slack.size > 0 and np.all(tension[state.slack] == 0.0)
     assert np.all(np.delete(tension, state.slack) > 0.0)
+
+
+def test_a_step_advances_time_and_records_where_and_how_hard_it_pressed(catenary):
+    state = catenary.state_at_rest()
+    x = 150.3
+    head = catenary.wire_height(catenary.shape.displacement, x) + 0.02
+    new, contact = catenary.step(state, x, head)
+    assert new.time == pytest.approx(state.time + catenary.scheme.h, abs=1e-15)
+    assert new.contact_position == x and new.contact_force == contact.force_N > 0.0
+    assert contact.lateral_position_m == pytest.approx(catenary.lateral_position(new.displacement, x), abs=1e-15)
+
+
+def test_an_unsettled_active_set_is_an_error_naming_the_limit_and_the_time():
+    cat = catenary_fmu.build(catenary_defaults().with_overrides({"geometry.n_spans": 4,
+                                                                 "solver.max_active_set_iterations": 1}))
+    state = cat.state_at_rest()
+    with pytest.raises(catenary_fmu.dynamics.ContactSolveError,
+                       match=r"did not settle within 1 iteration\(s\) in the step to t = 0\.001 s \(h = 0\.001 s\)"):
+        cat.step(state, 150.3, cat.wire_height(cat.shape.displacement, 150.3) + 0.3)
