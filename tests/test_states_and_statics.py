@@ -152,3 +152,28 @@ def test_an_unsettled_active_set_is_an_error_naming_the_limit_and_the_time():
     with pytest.raises(catenary_fmu.dynamics.ContactSolveError,
                        match=r"did not settle within 1 iteration\(s\) in the step to t = 0\.001 s \(h = 0\.001 s\)"):
         cat.step(state, 150.3, cat.wire_height(cat.shape.displacement, 150.3) + 0.3)
+
+
+@pytest.mark.parametrize("integrator", ["houbolt", "hht", "newmark"])
+def test_pantograph_at_rest_under_external_loads_stays_at_rest(integrator):
+    """Static under a contact force, a head force, a frame force and a raised base: every step with
+    the same loads keeps it there (the loads enter the step with the signs of the statics)."""
+    model = LumpedPantograph.from_parameters(pantograph_defaults())
+    pan = PantographDynamics(model, GeneralizedAlpha.named(integrator, 1e-3))
+    external = model.external_load(head_force=4.0, frame_force=-3.0, base_height=0.02)
+    state = pan.state_at_rest(110.0)
+    state.position[:] = model.static_position(110.0, external)
+    state.external = external
+    for _ in range(50):
+        state = pan.step(state, 110.0, external)
+    assert state.position == pytest.approx(model.static_position(110.0, external), abs=1e-12)
+    assert np.abs(state.velocity).max() < 1e-10
+
+
+def test_pantograph_static_contact_down_to_a_light_touch_and_not_beyond_its_reach():
+    model = LumpedPantograph.from_parameters(pantograph_defaults())
+    reach = model.static_position(0.0)[0]
+    light, _ = model.static_contact(reach - 1e-5, wire_compliance=1e-4, contact_stiffness=50000.0)
+    assert 0.0 < light < 1.0
+    with pytest.raises(ValueError, match="does not reach the contact wire in its static position"):
+        model.static_contact(reach + 1e-3, wire_compliance=1e-4, contact_stiffness=50000.0)
