@@ -1,10 +1,13 @@
-"""Shared fixtures: parameter sets and small catenaries that keep the suite fast."""
+"""Shared fixtures: parameter sets, small catenaries that keep the suite fast, the built FMUs, and the
+end-to-end validations (one run of each case per session, shared by the tests that read it)."""
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -52,3 +55,40 @@ def project_tree(built_fmus, tmp_path_factory):
     for path in built_fmus.values():
         shutil.copy(path, tree / "fmus" / path.name)
     return tree
+
+
+@dataclass(frozen=True)
+class Validation:
+    """One `pantocat validate en50318` run of a case of tests/reference/cases.py, end to end."""
+    exit_code: int
+    report: dict
+    out_dir: Path
+
+
+def _validate(case: str, tmp_path_factory) -> Validation:
+    from pantocat.cli import main
+    from reference.cases import validate_argv
+    out = tmp_path_factory.mktemp(f"validate_{case}")
+    code = main(validate_argv(case, out))
+    return Validation(code, json.loads((out / "report.json").read_text()), out)
+
+
+@pytest.fixture(scope="session")
+def standalone_validation(tmp_path_factory):
+    """`pantocat validate en50318`: the full reference case at 250 and 300 km/h, standalone."""
+    return _validate("standalone", tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def fmu_validation(project_tree, tmp_path_factory):
+    """`pantocat validate en50318 --via fmu`: the same through the FMUs and the master."""
+    import pantocat.validation
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pantocat.validation, "SCENARIO", project_tree / "scenarios" / "en50318_250kmh.ssd")
+        return _validate("fmu", tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def small_validation(tmp_path_factory):
+    """Four spans at 250 and 300 km/h, standalone (a second or two each)."""
+    return _validate("standalone_4_spans", tmp_path_factory)
