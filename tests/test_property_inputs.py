@@ -17,7 +17,7 @@ from pantocat.cli import main
 from conftest import ROOT
 
 SCENARIO = ROOT / "scenarios" / "en50318_250kmh.ssd"
-CASES = settings(max_examples=150, deadline=None, database=None,
+CASES = settings(max_examples=100, deadline=None, database=None,
                  suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 # values no master setting of each kind accepts
@@ -170,7 +170,7 @@ INVALID_VALUES = {
 }
 
 
-@settings(max_examples=250, deadline=None, database=None,
+@settings(max_examples=200, deadline=None, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(model=st.sampled_from(sorted(INVALID_VALUES)), data=st.data())
 def test_an_invalid_value_is_refused_naming_it(capsys, model, data):

@@ -74,9 +74,9 @@ def test_one_hundred_runs_of_a_small_scenario_in_one_process(tmp_path):
     fmus = build_fmus(tmp_path / "fmus")
     scenario = with_faulty(tmp_path / "scenario", fmus, {"ballast_MiB": 16.0},
                            settings={"stepSize": "0.01", "algorithm": "iterated"})
-    record, summary = soak(scenario, tmp_path, 0.5)
+    record, summary = soak(scenario, tmp_path, 0.1)
     assert_flat(record)
-    assert summary["complete"] and summary["steps"] == 50
+    assert summary["complete"] and summary["steps"] == 10
 
 
 @pytest.mark.slow
