@@ -133,21 +133,35 @@ def test_shape_finding_meets_a_looser_tolerance_in_one_iteration(small_catenary_
 # -- the pantograph's start ------------------------------------------------------------------------
 
 def test_start_under_a_given_contact_force_when_not_using_the_input(small_catenary_params):
-    """initial.use_contact_force_input = false: the pantograph starts at rest under
-    initial.contact_force_N and the catenary in static contact with the head so placed: the first
-    force is that of the head's height against the wire's static compliance, not the given one."""
+    """initial.use_contact_force_input = false (the FMU's default, for importers that do not solve the
+    initialization loop): the pantograph starts at rest under initial.contact_force_N whatever its input
+    says, and the catenary in static contact with the head so placed gives the head's height against the
+    wire's static compliance, not the given force. true: at rest under the input. The standalone solver
+    solves the loop itself and starts in the exact static contact either way."""
+    from catenary_fmu.model import CatenaryModel
+    from pantograph_fmu.model import EXTERNAL_INPUTS, PantographModel
+
     given = 100.0
     pan = pantograph_defaults().with_overrides({"initial.use_contact_force_input": False,
                                                 "initial.contact_force_N": given})
-    first = simulate(small_catenary_params, pan).history.iloc[0]
+    inputs = {"contact_force_N": 130.0, **dict.fromkeys(EXTERNAL_INPUTS, 0.0)}
+    head = PantographModel.from_parameters(pan, None).outputs(
+        PantographModel.from_parameters(pan, None).initial_state(inputs, 0.0))["head_height_m"]
     model = LumpedPantograph.from_parameters(pan)
-    head = model.static_position(given)[0]
-    assert first["head_height_m"] == pytest.approx(head, abs=1e-15)
-    cat = catenary_fmu.build(small_catenary_params)
-    coupled, _, _ = static_contact(cat, model, 0.0)
+    assert head == pytest.approx(model.static_position(given)[0], abs=1e-15)
+    using_input = pan.with_overrides({"initial.use_contact_force_input": True})
+    assert PantographModel.from_parameters(using_input, None).outputs(PantographModel.from_parameters(
+        using_input, None).initial_state(inputs, 0.0))["head_height_m"] == pytest.approx(
+        model.static_position(130.0)[0], abs=1e-15)
+
+    catenary = CatenaryModel.from_parameters(small_catenary_params, None)
+    first = catenary.outputs(catenary.initial_state({"pantograph_position_m": 0.0, "head_height_m": head}, 0.0))
+    coupled, _, _ = static_contact(catenary_fmu.build(small_catenary_params), model, 0.0)
     assert given < first["contact_force_N"] and abs(first["contact_force_N"] - coupled) > 1.0
     k_c = small_catenary_params["contact.penalty_stiffness_N_per_m"]
     assert first["contact_force_N"] == pytest.approx(k_c * (head - first["wire_height_m"]), rel=1e-9)
+    standalone = simulate(small_catenary_params, pan).history.iloc[0]
+    assert standalone["contact_force_N"] == pytest.approx(coupled, rel=1e-12)
 
 
 def test_start_position_moves_the_run_and_outside_the_catenary_is_refused(small_catenary_params):

@@ -15,18 +15,8 @@ from test_master_reliability import corrupt_one_entry
 from conftest import ROOT
 
 
-@pytest.fixture(scope="module")
-def tree(built_fmus, tmp_path_factory):
-    root = tmp_path_factory.mktemp("run_tree")
-    shutil.copytree(ROOT / "scenarios", root / "scenarios")
-    (root / "fmus").mkdir()
-    for path in built_fmus.values():
-        shutil.copy(path, root / "fmus" / path.name)
-    return root
-
-
-def run(tree, out, *args):
-    return main(["run", str(tree / "scenarios" / "en50318_250kmh.ssd"), "--out", str(out), "--no-progress", *args])
+def run(project_tree, out, *args):
+    return main(["run", str(project_tree / "scenarios" / "en50318_250kmh.ssd"), "--out", str(out), "--no-progress", *args])
 
 
 def one_line(err):
@@ -35,25 +25,25 @@ def one_line(err):
     return err.strip()
 
 
-def test_run_warns_at_or_above_the_wave_speed_as_validate_does(tree, tmp_path, capsys):
-    assert run(tree, tmp_path, "--stop-time", "0.003", "--set", "Pantograph.run.speed_kmh=450") == 0
+def test_run_warns_at_or_above_the_wave_speed_as_validate_does(project_tree, tmp_path, capsys):
+    assert run(project_tree, tmp_path, "--stop-time", "0.003", "--set", "Pantograph.run.speed_kmh=450") == 0
     err = capsys.readouterr().err
     assert "WARNING" in err and "450 km/h" in err and "438 km/h" in err
     assert any("438 km/h" in w for w in json.loads((tmp_path / "summary.json").read_text())["warnings"])
 
 
-def test_results_outside_the_models_validity_end_with_a_warning(tree, tmp_path, capsys):
-    assert run(tree, tmp_path, "--stop-time", "0.005", "--set", "Pantograph.uplift.static_force_N=5000") == 0
+def test_results_outside_the_models_validity_end_with_a_warning(project_tree, tmp_path, capsys):
+    assert run(project_tree, tmp_path, "--stop-time", "0.005", "--set", "Pantograph.uplift.static_force_N=5000") == 0
     err = capsys.readouterr().err
     assert "WARNING" in err and "not valid" in err and "system height" in err
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["complete"] and any("not valid" in w for w in summary["warnings"])
 
 
-def test_a_run_that_fails_past_the_track_end_keeps_its_evaluation_and_its_time_grid(tree, tmp_path, capsys):
+def test_a_run_that_fails_past_the_track_end_keeps_its_evaluation_and_its_time_grid(project_tree, tmp_path, capsys):
     """Two spans (analysed section 0–120 m, wires to 150 m): the section is complete long before
     the pantograph runs off the wires at 150 m."""
-    assert run(tree, tmp_path, "--stop-time", "3", "--set", "Catenary.geometry.n_spans=2") == 1
+    assert run(project_tree, tmp_path, "--stop-time", "3", "--set", "Catenary.geometry.n_spans=2") == 1
     captured = capsys.readouterr()
     assert "outside the catenary" in one_line(captured.err)
     assert "EN 50318:2002 at 250 km/h" in captured.out
@@ -64,23 +54,23 @@ def test_a_run_that_fails_past_the_track_end_keeps_its_evaluation_and_its_time_g
     assert time == [0.001 * n for n in range(len(time))]  # start + n·h, not a running sum
 
 
-def test_a_bad_pantograph_parameter_is_reported_with_its_reason(tree, tmp_path, capsys):
+def test_a_bad_pantograph_parameter_is_reported_with_its_reason(project_tree, tmp_path, capsys):
     """The Pantograph is instantiated first: its messages used to be filed under the Catenary."""
-    assert run(tree, tmp_path, "--stop-time", "0.01", "--set", "Pantograph.head.mass_kg=-1") == 2
+    assert run(project_tree, tmp_path, "--stop-time", "0.01", "--set", "Pantograph.head.mass_kg=-1") == 2
     err = one_line(capsys.readouterr().err)
     assert "component 'Pantograph'" in err and "'head.mass_kg' must be positive" in err
 
 
-def test_stop_time_inf_is_called_not_finite(tree, tmp_path, capsys):
-    assert run(tree, tmp_path, "--stop-time", "inf") == 2
+def test_stop_time_inf_is_called_not_finite(project_tree, tmp_path, capsys):
+    assert run(project_tree, tmp_path, "--stop-time", "inf") == 2
     assert "finite" in one_line(capsys.readouterr().err)
 
 
-def test_a_corrupt_fmu_is_refused_with_exit_2(tree, tmp_path, capsys):
-    shutil.copytree(tree / "scenarios", tmp_path / "scenarios")
+def test_a_corrupt_fmu_is_refused_with_exit_2(project_tree, tmp_path, capsys):
+    shutil.copytree(project_tree / "scenarios", tmp_path / "scenarios")
     (tmp_path / "fmus").mkdir()
-    shutil.copy(tree / "fmus" / "Catenary.fmu", tmp_path / "fmus")
-    corrupt_one_entry(tree / "fmus" / "Pantograph.fmu", tmp_path / "fmus" / "Pantograph.fmu", ".py")
+    shutil.copy(project_tree / "fmus" / "Catenary.fmu", tmp_path / "fmus")
+    corrupt_one_entry(project_tree / "fmus" / "Pantograph.fmu", tmp_path / "fmus" / "Pantograph.fmu", ".py")
     assert run(tmp_path, tmp_path / "out", "--stop-time", "0.01") == 2
     err = one_line(capsys.readouterr().err)
     assert "Pantograph.fmu" in err and "corrupt archive: entry 'resources/" in err

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -19,17 +18,6 @@ from conftest import ROOT
 
 PANTOCAT = Path(sys.executable).with_name("pantocat")  # the installed script (pantocat.launch)
 MARKER_TIMEOUT_S = 180.0  # a shared, slow machine: generous, as nothing waits this long when all is well
-
-
-@pytest.fixture(scope="module")
-def tree(built_fmus, tmp_path_factory):
-    """scenarios/ beside the built FMUs, as the scenarios reference them (../fmus/*.fmu)."""
-    root = tmp_path_factory.mktemp("signal_tree")
-    shutil.copytree(ROOT / "scenarios", root / "scenarios")
-    (root / "fmus").mkdir()
-    for path in built_fmus.values():
-        shutil.copy(path, root / "fmus" / path.name)
-    return root
 
 
 @pytest.fixture
@@ -86,13 +74,13 @@ def summary_of(folder: Path) -> dict:
     return json.loads((folder / "summary.json").read_text())
 
 
-def run_args(tree, out, *extra):
-    return ["run", str(tree / "scenarios" / "en50318_250kmh.ssd"), "--out", str(out), "--no-progress", *extra]
+def run_args(project_tree, out, *extra):
+    return ["run", str(project_tree / "scenarios" / "en50318_250kmh.ssd"), "--out", str(out), "--no-progress", *extra]
 
 
-def test_sigint_while_starting_up(tree, tmp_path, private_tmp):
+def test_sigint_while_starting_up(project_tree, tmp_path, private_tmp):
     """While Python imports numpy, scipy, numba and the models (a second or more)."""
-    process = start(run_args(tree, tmp_path / "out"), private_tmp)
+    process = start(run_args(project_tree, tmp_path / "out"), private_tmp)
     wait_for(process, loaded(process, "numpy"), "numpy being imported")
     process.send_signal(signal.SIGINT)
     status, line = finish(process)
@@ -100,9 +88,9 @@ def test_sigint_while_starting_up(tree, tmp_path, private_tmp):
     assert list(private_tmp.iterdir()) == []
 
 
-def test_sigterm_while_initializing(tree, tmp_path, private_tmp):
+def test_sigterm_while_initializing(project_tree, tmp_path, private_tmp):
     out = tmp_path / "out"
-    process = start(run_args(tree, out), private_tmp)
+    process = start(run_args(project_tree, out), private_tmp)
     # the FMUs are being extracted and instantiated (the catenary's initialization takes a second)
     wait_for(process, lambda: any(p.name.startswith("pantocat_fmus_") for p in private_tmp.iterdir()),
              "the FMUs being extracted")
@@ -117,9 +105,9 @@ def test_sigterm_while_initializing(tree, tmp_path, private_tmp):
 
 
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_signal_while_stepping_keeps_every_row(tree, tmp_path, private_tmp, signum, status):
+def test_signal_while_stepping_keeps_every_row(project_tree, tmp_path, private_tmp, signum, status):
     out = tmp_path / "out"
-    process = start(run_args(tree, out), private_tmp)
+    process = start(run_args(project_tree, out), private_tmp)
     wait_for(process, lambda: data_rows(out / "results.csv") >= 2, "rows in results.csv")
     seen = data_rows(out / "results.csv")
     process.send_signal(signum)
@@ -150,9 +138,9 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
-def test_sigterm_while_writing(tree, tmp_path, private_tmp):
+def test_sigterm_while_writing(project_tree, tmp_path, private_tmp):
     out = tmp_path / "out"
-    process = start(run_args(tree, out, "--stop-time", "0.02"), private_tmp, python_code=SIGNAL_WHILE_WRITING)
+    process = start(run_args(project_tree, out, "--stop-time", "0.02"), private_tmp, python_code=SIGNAL_WHILE_WRITING)
     status, line = finish(process)
     assert status == 143 and "while evaluating and writing the results" in line
     summary = summary_of(out)
@@ -161,7 +149,7 @@ def test_sigterm_while_writing(tree, tmp_path, private_tmp):
     assert list(private_tmp.iterdir()) == []
 
 
-def test_sigint_during_validate_via_fmu_writes_the_json_of_what_completed(tree, tmp_path, private_tmp):
+def test_sigint_during_validate_via_fmu_writes_the_json_of_what_completed(project_tree, tmp_path, private_tmp):
     out, report = tmp_path / "out", tmp_path / "report.json"
     # the project's scenario is used: its FMUs are those `make fmus` built
     process = start(["validate", "en50318", "--via", "fmu", "--speed", "250", "--no-progress", "--out", str(out),

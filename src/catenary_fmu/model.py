@@ -20,12 +20,11 @@ True
 """
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 from modelkit.errors import ModelError
 from modelkit.integrators import GeneralizedAlpha
-from modelkit.model import StepSizeCache
+from modelkit.model import StepSizeCache, finite_input
 
 from . import build
 from .dynamics import CatenaryDynamics, State
@@ -76,18 +75,11 @@ class CatenaryModel:
                              f"(wires from {lo:g} m to {hi:g} m)")
         return x
 
-    @staticmethod
-    def _head(inputs) -> float:
-        head = inputs["head_height_m"]
-        if not math.isfinite(head):
-            raise ModelError(f"head_height_m = {head!r} is not a finite number")
-        return head
-
     # -- the protocol ---------------------------------------------------------------------------------
     def initial_state(self, inputs, t: float) -> CatenaryState:
         """At rest in the static shape, in static contact with the head held at its input height."""
         x = self._position(inputs)
-        contact = self.statics.solve(x, self._head(inputs))
+        contact = self.statics.solve(x, finite_input(inputs, "head_height_m"))
         d = contact.displacement
         wire = self.dynamics.wire_height(d, x)
         motion = self.dynamics.state_at_rest(d, contact_force=contact.force_N, contact_position=x)
@@ -113,7 +105,7 @@ class CatenaryModel:
     def step(self, state: CatenaryState, inputs, t: float, h: float) -> CatenaryState:
         """One step with the head prescribed; a contact or dropper set that does not settle raises
         ``ContactSolveError`` (a ``StepMayShrink``: a smaller step may settle)."""
-        x, head = self._position(inputs), self._head(inputs)
+        x, head = self._position(inputs), finite_input(inputs, "head_height_m")
         motion, contact = self.stepper(h).step(state.motion, x, head, 0.0)
         return CatenaryState(motion, float(contact.force_N), float(contact.wire_height_m), float(contact.uplift_m),
                              float(contact.lateral_position_m), int(contact.iterations))

@@ -37,6 +37,7 @@ succeed. The physics stays plain numpy code, and the model runs without FMI:
 """
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from typing import Any, Callable, Mapping, Protocol
 
@@ -45,6 +46,20 @@ from .errors import ModelError
 
 class StepMayShrink(ModelError):
     """A step that failed where a smaller one may succeed (an iteration that did not settle)."""
+
+
+def finite_input(inputs: Mapping[str, float], name: str) -> float:
+    """The input ``name``, refused with its name unless it is a finite number.
+
+    >>> finite_input({"force_N": float("nan")}, "force_N")
+    Traceback (most recent call last):
+    ...
+    modelkit.errors.ModelError: force_N = nan is not a finite number
+    """
+    value = inputs[name]
+    if not math.isfinite(value):
+        raise ModelError(f"{name} = {value!r} is not a finite number")
+    return value
 
 
 class Log(Protocol):

@@ -16,14 +16,12 @@ Pantograph FMU's slave only maps FMI variables onto this class.
 """
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 
-from modelkit.errors import ModelError
 from modelkit.integrators import GeneralizedAlpha
-from modelkit.model import StepSizeCache
+from modelkit.model import StepSizeCache, finite_input
 
 from .lumped import LumpedPantograph, PantographDynamics, PantographState
 
@@ -52,22 +50,11 @@ class PantographModel:
     def from_parameters(cls, p, log) -> "PantographModel":
         return cls(LumpedPantograph.from_parameters(p), p)
 
-    @staticmethod
-    def _force(inputs) -> float:
-        force = inputs["contact_force_N"]
-        if not math.isfinite(force):
-            raise ModelError(f"contact_force_N = {force!r} is not a finite number")
-        return force
-
     def _external(self, inputs):
         """The external load of the inputs (None when they are all zero, the EN 50318 case)."""
-        values = [inputs[name] for name in EXTERNAL_INPUTS]
-        if not any(values):
+        if not any(inputs[name] for name in EXTERNAL_INPUTS):
             return None
-        for name, value in zip(EXTERNAL_INPUTS, values):
-            if not math.isfinite(value):
-                raise ModelError(f"{name} = {value!r} is not a finite number")
-        return self.pantograph.external_load(*values)
+        return self.pantograph.external_load(*(finite_input(inputs, name) for name in EXTERNAL_INPUTS))
 
     def stepper(self, h: float) -> PantographDynamics:
         return self.steppers.get(h, self._new_stepper)
@@ -80,14 +67,14 @@ class PantographModel:
     def initial_state(self, inputs, t: float) -> RunningPantograph:
         """At rest under the contact force: the input (``initial.use_contact_force_input``) or the
         parameter ``initial.contact_force_N``, and the external load."""
-        force = self._force(inputs) if self.p["initial.use_contact_force_input"] else self.p["initial.contact_force_N"]
+        force = finite_input(inputs, "contact_force_N") if self.p["initial.use_contact_force_input"] else self.p["initial.contact_force_N"]
         external = self._external(inputs)
         motion = PantographState(self.pantograph.static_position(force, external), np.zeros(2), np.zeros(2), force,
                                  external=external)
         return RunningPantograph(motion, t, t)
 
     def step(self, state: RunningPantograph, inputs, t: float, h: float) -> RunningPantograph:
-        motion = self.stepper(h).step(state.motion, self._force(inputs), self._external(inputs))
+        motion = self.stepper(h).step(state.motion, finite_input(inputs, "contact_force_N"), self._external(inputs))
         return RunningPantograph(motion, t + h, state.start_time_s)
 
     def outputs(self, state: RunningPantograph) -> dict:

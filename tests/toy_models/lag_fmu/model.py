@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from modelkit.errors import ModelError
+from modelkit.model import finite_input
 
 
 class Lag:
@@ -27,9 +27,7 @@ class Lag:
         return self.initial_m
 
     def step(self, state: float, inputs, t: float, h: float) -> float:
-        target = inputs["target_m"]
-        if not math.isfinite(target):
-            raise ModelError(f"target_m = {target!r} is not a finite number")
+        target = finite_input(inputs, "target_m")
         return target + (state - target) * math.exp(-h / self.time_constant_s)
 
     def outputs(self, state: float) -> dict:
