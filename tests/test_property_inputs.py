@@ -11,7 +11,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from master.ssp import NS, SETTINGS_ATTRIBUTES
+from master.settings import SETTINGS_ATTRIBUTES
+from master.ssp import NS
 from pantocat.cli import main
 
 from conftest import ROOT

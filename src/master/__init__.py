@@ -5,9 +5,11 @@
     summary = simulate(scenario, stop_time=1.0, sink=CSVWriter("out.csv"))
 
 Modules mirror the standards: :mod:`master.ssp` (SSP 1.0 reading),
-:mod:`master.fmi2` (one FMI 2.0 co-simulation instance), :mod:`master.algorithms`
-(Jacobi, Gauss–Seidel, iterated coupling), :mod:`master.simulation` (the run),
-:mod:`master.results` (summary, sinks), :mod:`master.errors`. See README.md.
+:mod:`master.settings` (the master's annotation), :mod:`master.values` (FMI values
+from SSP text, the rules for binding them), :mod:`master.fmi2` (one FMI 2.0
+co-simulation instance), :mod:`master.algorithms` (Jacobi, Gauss–Seidel, iterated
+coupling), :mod:`master.simulation` (the run), :mod:`master.results` (summary,
+sinks), :mod:`master.archive` (ZIP archives), :mod:`master.errors`. See README.md.
 """
 from .errors import (FMUError, InvalidScenarioError, MasterError, MissingFileError,
                      NotXMLError, ScenarioError, SettingsError, SimulationError, StepSizeError,
@@ -15,10 +17,12 @@ from .errors import (FMUError, InvalidScenarioError, MasterError, MissingFileErr
                      UnknownParameterError, UnknownVariableError, UnsafeArchiveError)
 from .results import CallbackSink, CSVWriter, MemorySink, Summary
 from .simulation import simulate
-from .ssp import MasterSettings, Scenario, read_scenario
+from .settings import MasterSettings
+from .ssp import Scenario, read_scenario
+from .values import coerce, parse_value
 
 __all__ = [
-    "read_scenario", "simulate", "Scenario", "MasterSettings", "Summary",
+    "read_scenario", "simulate", "Scenario", "MasterSettings", "Summary", "coerce", "parse_value",
     "CSVWriter", "MemorySink", "CallbackSink",
     "MasterError", "ScenarioError", "NotXMLError", "InvalidScenarioError", "MissingFileError",
     "UnsafeArchiveError", "UnknownComponentError", "UnknownConnectorError",

@@ -17,13 +17,14 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .algorithms import ALGORITHMS, Coupling, Link, Rejected
-from .errors import (FMUError, InvalidScenarioError, SettingsError, SimulationError,
+from .errors import (FMUError, SettingsError, SimulationError,
                      StepSizeError, UnknownParameterError)
 from .fmi2 import Slave, discard_cached
 from .results import Summary, as_sink
 from .signals import deferred, holding_signals
-from .ssp import (MasterSettings, Scenario, check_settings, coerce, read_scenario,
-                  settable)
+from .settings import MasterSettings, check_settings
+from .ssp import Scenario, read_scenario
+from .values import coerce, settable_variable
 
 
 def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
@@ -165,15 +166,7 @@ def parameters_for_run(scenario: Scenario, overrides: dict[str, Any] | None):
                 f"(components: {', '.join(scenario.components)}) nor a system connector",
                 element=where, name=key)
         comp, var_name = split
-        var = comp.variables.get(var_name)
-        if var is None:
-            raise UnknownParameterError(
-                f"component '{comp.name}' (FMU '{comp.source}') has no variable '{var_name}'",
-                element=where, name=key)
-        if not settable(var):
-            raise InvalidScenarioError(
-                f"'{key}' cannot be set before initialization (causality {var.causality}, "
-                f"variability {var.variability})", element=where, name=key)
+        var = settable_variable(comp, var_name, qualified=key, element=where)
         parameters[comp.name][var_name] = coerce(value, var.type, what=key, element=where)
     return parameters, system_values
 

@@ -47,11 +47,11 @@ def parameter_value(scenario, component, name: str, overrides: dict):
     """What the run gives ``component.name``: an override, else the scenario's binding, else the FMU's start."""
     key = f"{component.name}.{name}"
     if key in overrides:
-        return master.ssp.coerce(overrides[key], component.variables[name].type, what=key)
+        return master.coerce(overrides[key], component.variables[name].type, what=key)
     if name in component.parameters:
         return component.parameters[name].value
     variable = component.variables[name]
-    return master.ssp.parse_value(variable.start, variable.type, name=key)
+    return master.parse_value(variable.start, variable.type, name=key)
 
 
 def evaluation_input(scenario, results_csv: Path, overrides: dict) -> CosimResult | None:
