@@ -65,11 +65,11 @@ class Validation:
     out_dir: Path
 
 
-def _validate(case: str, tmp_path_factory) -> Validation:
+def _validate(case: str, tmp_path_factory, *extra: str) -> Validation:
     from pantocat.cli import main
     from reference.cases import validate_argv
     out = tmp_path_factory.mktemp(f"validate_{case}")
-    code = main(validate_argv(case, out))
+    code = main([*validate_argv(case, out), *extra])
     return Validation(code, json.loads((out / "report.json").read_text()), out)
 
 
@@ -82,10 +82,7 @@ def standalone_validation(tmp_path_factory):
 @pytest.fixture(scope="session")
 def fmu_validation(project_tree, tmp_path_factory):
     """`pantocat validate en50318 --via fmu`: the same through the FMUs and the master."""
-    import pantocat.validation
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(pantocat.validation, "SCENARIO", project_tree / "scenarios" / "en50318_250kmh.ssd")
-        return _validate("fmu", tmp_path_factory)
+    return _validate("fmu", tmp_path_factory, "--scenario", str(project_tree / "scenarios" / "en50318_250kmh.ssd"))
 
 
 @pytest.fixture(scope="session")

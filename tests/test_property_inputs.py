@@ -38,13 +38,14 @@ GARBAGE = st.sampled_from(["", " ", "nan", "-inf", "abc", "1e999", "\u00e9\u00e8
 
 
 @pytest.fixture(scope="module")
-def tree(tmp_path_factory):
+def tree(built_fmus, tmp_path_factory):
     """scenarios/ beside an fmus/ folder of the project's FMUs (modelDescription only is read)."""
-    if not (ROOT / "fmus" / "Catenary.fmu").is_file():
-        pytest.skip("needs make fmus")
     root = tmp_path_factory.mktemp("property_tree")
     (root / "scenarios").mkdir()
-    shutil.copytree(ROOT / "fmus", root / "fmus")
+    shutil.copy(SCENARIO, root / "scenarios" / SCENARIO.name)
+    (root / "fmus").mkdir()
+    for path in built_fmus.values():
+        shutil.copy(path, root / "fmus" / path.name)
     return root
 
 
@@ -143,7 +144,7 @@ def test_a_truncated_or_damaged_scenario_file_is_refused(tree, capsys, cut, flip
 @given(attr=st.sampled_from(sorted(SETTINGS)), data=st.data())
 def test_an_invalid_setting_is_refused_naming_it(tree, capsys, attr, data):
     value = data.draw(st.sampled_from(SETTINGS[attr]))
-    err = refused(run_argv(tree, SCENARIO, "--setting", f"{attr}={value}"), capsys)
+    err = refused(run_argv(tree, tree / "scenarios" / SCENARIO.name, "--setting", f"{attr}={value}"), capsys)
     assert attr in err, err
 
 
@@ -190,5 +191,5 @@ def test_an_unknown_component_parameter_or_a_wrong_type_for_run_is_refused(tree,
     name = data.draw(st.sampled_from(["nope", "contact_wire.tension", "run.speed_kmh", "geometry.n_spans",
                                       "contact_force_N"]))
     value = data.draw(st.sampled_from(["abc", "1.5x", "", "[1]", "true?"]))
-    err = refused(run_argv(tree, SCENARIO, "--set", f"{component}.{name}={value}"), capsys)
+    err = refused(run_argv(tree, tree / "scenarios" / SCENARIO.name, "--set", f"{component}.{name}={value}"), capsys)
     assert component in err or name in err, err

@@ -12,7 +12,6 @@ import pantocat.cli
 from pantocat.cli import main
 from test_master_reliability import corrupt_one_entry
 
-from conftest import ROOT
 
 
 def run(project_tree, out, *args):
@@ -89,12 +88,11 @@ def test_run_exit_status_follows_the_en50318_verdict_as_validate_does(monkeypatc
     assert ("overall: PASS" if verdict else "overall: FAIL") in capsys.readouterr().out
 
 
-def test_validate_via_fmu_with_a_failing_fmu_reports_it_and_writes_the_json(tmp_path, capsys):
-    """The project's scenario and FMUs (make fmus); one active-set iteration: every step is discarded."""
-    if not (ROOT / "fmus" / "Catenary.fmu").is_file():
-        pytest.skip("needs make fmus")
+def test_validate_via_fmu_with_a_failing_fmu_reports_it_and_writes_the_json(project_tree, tmp_path, capsys):
+    """One active-set iteration: every step is discarded."""
     report = tmp_path / "report.json"
     code = main(["validate", "en50318", "--via", "fmu", "--speed", "250", "--no-progress", "--json", str(report),
+                 "--scenario", str(project_tree / "scenarios" / "en50318_250kmh.ssd"),
                  "--set", "catenary.solver.max_active_set_iterations=1"])
     err = one_line(capsys.readouterr().err)
     assert code == 2  # refused at its first step: the input is unusable

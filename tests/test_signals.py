@@ -151,9 +151,9 @@ def test_sigterm_while_writing(project_tree, tmp_path, private_tmp):
 
 def test_sigint_during_validate_via_fmu_writes_the_json_of_what_completed(project_tree, tmp_path, private_tmp):
     out, report = tmp_path / "out", tmp_path / "report.json"
-    # the project's scenario is used: its FMUs are those `make fmus` built
     process = start(["validate", "en50318", "--via", "fmu", "--speed", "250", "--no-progress", "--out", str(out),
-                     "--json", str(report)], private_tmp)
+                     "--json", str(report), "--scenario", str(project_tree / "scenarios" / "en50318_250kmh.ssd")],
+                    private_tmp)
     inner = out / "en50318_250kmh_fmu"
     wait_for(process, lambda: data_rows(inner / "results.csv") >= 2, "rows of the FMU run")
     process.send_signal(signal.SIGINT)

@@ -100,6 +100,9 @@ def run_validate_en50318(args) -> int:
     if any(text.partition("=")[0].strip() == "pantograph.run.speed_kmh" for text in args.set):
         raise UsageError("--set pantograph.run.speed_kmh: choose the speed with --speed")
     check_consistency(params["catenary"])
+    if args.via == "fmu" and not args.scenario.is_file():
+        raise UsageError(f"--scenario {args.scenario}: not found (run from the project folder, or give the "
+                         f"EN 50318 scenario's path)")
     # Fails for a catenary too short to evaluate, before any run rather than after the first.
     analysed_section(params["catenary"]["geometry.n_spans"], params["catenary"]["geometry.span_length_m"])
     folder = None
@@ -115,7 +118,8 @@ def run_validate_en50318(args) -> int:
             say(note)
     try:
         report = validate_en50318(params["catenary"], params["pantograph"], speeds, out_dir=folder,
-                                  progress=not args.no_progress, via=args.via, assignments=args.set)
+                                  progress=not args.no_progress, via=args.via, assignments=args.set,
+                                  scenario=args.scenario)
     except (MasterError, KeyboardInterrupt) as err:
         partial = getattr(err, "report", None)
         if partial is None:  # refused before the first run (the output folder)
@@ -287,6 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
     en50318.add_argument("--via", choices=("standalone", "fmu"), default="standalone",
                          help="the strongly coupled standalone solver (default), or the FMUs through the "
                               "co-simulation master (build them first: make fmus)")
+    en50318.add_argument("--scenario", type=Path, default=Path("scenarios/en50318_250kmh.ssd"), metavar="SCENARIO",
+                         help="the EN 50318 scenario that --via fmu runs (default, from the project folder: "
+                              "scenarios/en50318_250kmh.ssd)")
     en50318.add_argument("--no-progress", action="store_true", help="no progress bar")
     en50318.set_defaults(handler=run_validate_en50318)
 

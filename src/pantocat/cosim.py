@@ -18,7 +18,7 @@ import pandas as pd
 
 import master
 
-from .en50318 import SECTION_SLACK_M, analysed_section
+from .en50318 import SECTION_SLACK_M, analysed_section, verdicts
 from .models import speed_notes, validity_warnings
 from .outputs import OutputFolder
 
@@ -113,7 +113,6 @@ def evaluate(scenario, folder: OutputFolder, report: dict, overrides: dict) -> l
     analysed section; otherwise the report says why not.
     """
     from . import plots
-    from .validation import verdicts
 
     results_csv = folder.path / "results.csv"
     notes = result_warnings(scenario, results_csv, overrides)

@@ -173,3 +173,16 @@ def check(stats: Mapping[str, float], speed_kmh: float) -> dict[str, bool] | Non
     if ranges is None:
         return None
     return {key: bool(ranges[key][0] <= value <= ranges[key][1]) for key, value in stats.items()}
+
+
+def verdicts(result, speed_kmh: float) -> dict:
+    """EN 50318 statistics of a run (standalone or co-simulated), its ranges and the checks."""
+    stats = statistics(result)
+    ranges = ranges_for(speed_kmh)
+    checks = check(stats, speed_kmh)
+    return {
+        "statistics": stats,
+        "ranges": None if ranges is None else {key: list(bounds) for key, bounds in ranges.items()},
+        "checks": checks,
+        "pass": None if checks is None else all(checks.values()),
+    }

@@ -27,19 +27,20 @@ no run at 250 or 300 km/h: nothing validated
 """
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
+
+import master
 
 from modelkit.parameters import parse_assignment
 
 from . import en50318
+from .cosim import CATENARY_MODEL, PANTOGRAPH_MODEL, component_of_model, run_scenario
 from .outputs import OutputFolder
 from .plots import plot_contact_force, plot_support_uplift
 from .standalone import simulate
 
 CASE = "EN 50318:2002"
-# The project's scenario; its FMUs come from `make fmus` (referenced as ../fmus/*.fmu).
-SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "en50318_250kmh.ssd"
-
 LABELS = {
     "mean_N": "mean contact force [N]",
     "std_N": "standard deviation [N]",
@@ -60,48 +61,40 @@ def output_files(out_dir: Path, speed_kmh: float) -> dict[str, Path]:
             "support_uplift": out_dir / f"{stem}_support_uplift.png"}
 
 
-def verdicts(result, speed_kmh: float) -> dict:
-    """EN 50318 statistics of a run (standalone or co-simulated), its ranges and the checks."""
-    stats = en50318.statistics(result)
-    ranges = en50318.ranges_for(speed_kmh)
-    checks = en50318.check(stats, speed_kmh)
-    return {
-        "statistics": stats,
-        "ranges": None if ranges is None else {key: list(bounds) for key, bounds in ranges.items()},
-        "checks": checks,
-        "pass": None if checks is None else all(checks.values()),
-    }
-
-
 def evaluate_run(result, speed_kmh: float) -> dict:
     """The report entry of one finished standalone run."""
     return {"speed_kmh": speed_kmh, "via": "standalone", "wall_time_s": result.wall_time_s,
-            "simulated_time_s": result.simulated_time_s, **verdicts(result, speed_kmh)}
+            "simulated_time_s": result.simulated_time_s, **en50318.verdicts(result, speed_kmh)}
 
 
-def run_via_fmu(assignments, catenary_params, pantograph_params, speed_kmh: float, folder: OutputFolder | None,
-                progress: bool) -> dict:
-    """The report entry of one run of the EN 50318 scenario through the FMUs and the master.
+def run_via_fmu(scenario: Path, assignments, catenary_params, pantograph_params, speed_kmh: float,
+                folder: OutputFolder | None, progress: bool) -> dict:
+    """The report entry of one run of the EN 50318 ``scenario`` through the FMUs and the master.
 
-    The model-prefixed ``--set`` assignments become FMU parameter overrides; the
-    run goes from the pantograph's start to the last support, as the standalone one.
+    The model-prefixed ``--set`` assignments become overrides of the scenario's components of the
+    Catenary and Pantograph FMUs (found by model identifier); the run goes from the pantograph's
+    start to the last support, as the standalone one.
     """
-    import tempfile
-
-    from .cosim import run_scenario
-    components = {"catenary": "Catenary", "pantograph": "Pantograph"}
+    with master.read_scenario(scenario) as read:
+        names = {}
+        for model, identifier in (("catenary", CATENARY_MODEL), ("pantograph", PANTOGRAPH_MODEL)):
+            component = component_of_model(read, identifier)
+            if component is None:
+                raise master.InvalidScenarioError(f"no component of the {identifier} FMU, or more than one",
+                                                  file=scenario)
+            names[model] = component.name
     overrides = {}
     for text in assignments:
         name, value = parse_assignment(text)
         model, _, key = name.partition(".")
-        overrides[f"{components[model]}.{key}"] = value
-    overrides["Pantograph.run.speed_kmh"] = speed_kmh
+        overrides[f"{names[model]}.{key}"] = value
+    overrides[f"{names['pantograph']}.run.speed_kmh"] = speed_kmh
     track = catenary_params["geometry.n_spans"] * catenary_params["geometry.span_length_m"]
     stop = (track - pantograph_params["run.start_position_m"]) / (speed_kmh / 3.6)
     with tempfile.TemporaryDirectory(prefix="pantocat_validate_") as scratch:
         # (the folder was claimed for this validation: a run folder of an earlier one is replaced)
         target = Path(scratch) / "run" if folder is None else folder.file(f"en50318_{speed_kmh:g}kmh_fmu")
-        report = run_scenario(SCENARIO, target, overrides, stop_time=stop, progress=progress, overwrite=True)
+        report = run_scenario(scenario, target, overrides, stop_time=stop, progress=progress, overwrite=True)
     entry = {"speed_kmh": speed_kmh, "via": "fmu", "wall_time_s": report["wall_time_s"],
              "simulated_time_s": report["end_time"] - report["start_time"]}
     entry.update({key: report["en50318"][key] for key in ("statistics", "ranges", "checks", "pass")})
@@ -116,11 +109,12 @@ def overall_pass(runs: list[dict]) -> bool | None:
 
 
 def validate_en50318(catenary_params, pantograph_params, speeds, out_dir=None, progress: bool = False,
-                     via: str = "standalone", assignments=(), overwrite: bool = False) -> dict:
+                     via: str = "standalone", assignments=(), overwrite: bool = False,
+                     scenario: Path | None = None) -> dict:
     """Run the model at each speed (km/h) and evaluate it against EN 50318:2002.
 
-    ``via="standalone"`` runs the strongly coupled solver; ``via="fmu"`` the
-    scenario ``scenarios/en50318_250kmh.ssd`` (speed and stop time set per run)
+    ``via="standalone"`` runs the strongly coupled solver; ``via="fmu"`` the EN 50318
+    ``scenario`` (``scenarios/en50318_250kmh.ssd``; speed and stop time set per run)
     through the FMUs and the master, with the same ``--set`` ``assignments``.
     ``out_dir`` (a path, or an OutputFolder claimed already) follows the
     output-folder policy (:mod:`pantocat.outputs`; ``overwrite`` allows a folder
@@ -130,6 +124,8 @@ def validate_en50318(catenary_params, pantograph_params, speeds, out_dir=None, p
     runs finished before it as the exception's ``report`` (``"complete":
     false``, the ``reason``), also in summary.json.
     """
+    if via == "fmu" and scenario is None:
+        raise ValueError("validate_en50318(via='fmu') needs the scenario")
     if out_dir is None or isinstance(out_dir, OutputFolder):
         folder = out_dir
     else:
@@ -139,8 +135,8 @@ def validate_en50318(catenary_params, pantograph_params, speeds, out_dir=None, p
         for speed in speeds:
             speed_kmh = float(speed)
             if via == "fmu":
-                report["runs"].append(run_via_fmu(assignments, catenary_params, pantograph_params, speed_kmh,
-                                                  folder, progress))
+                report["runs"].append(run_via_fmu(scenario, assignments, catenary_params, pantograph_params,
+                                                  speed_kmh, folder, progress))
             else:
                 result = simulate(catenary_params, pantograph_params.with_overrides({"run.speed_kmh": speed_kmh}),
                                   progress=progress)
