@@ -7,10 +7,11 @@ point, droppers taken linear as in the shape) give
 
     f = k_c (z_head − z_static) / (1 + k_c c)   if z_head > z_static, else 0.
 
-This is the catenary's half of the coupled static contact that
-``pantocat.standalone.static_contact`` solves with the pantograph's compliance;
-a co-simulation master reaches the coupled solution by iterating the two FMUs'
-initial outputs (see ``src/catenary_fmu/fmu/README.md``).
+This is the catenary's half of the coupled static contact, which
+:meth:`StaticContactSolver.with_pantograph` solves with the pantograph's own
+compliance (the standalone solver's start); a co-simulation master reaches the
+coupled solution by iterating the two FMUs' initial outputs (see
+``src/catenary_fmu/fmu/README.md``).
 """
 from __future__ import annotations
 
@@ -49,10 +50,20 @@ class StaticContactSolver:
         self._height = float(shape @ cat.shape.displacement[dofs])
         self._position = x_track
 
+    def with_pantograph(self, x_track: float, pantograph) -> tuple[StaticContact, np.ndarray]:
+        """Static contact with a pantograph of its own static compliance (``pantograph.static_contact``
+        of ``pantograph_fmu.lumped``: the coupled static contact); also the pantograph's position."""
+        self._prepare(x_track)
+        force, q = pantograph.static_contact(self._height, self._compliance, self.catenary.contact_stiffness)
+        return self._contact(force), q
+
+    def _contact(self, force: float) -> StaticContact:
+        return StaticContact(force_N=float(force), displacement=self.catenary.shape.displacement + force * self._response,
+                             compliance_m_per_N=self._compliance, static_height_m=self._height)
+
     def solve(self, x_track: float, head_height: float) -> StaticContact:
         self._prepare(x_track)
         kc = self.catenary.contact_stiffness
         gap = head_height - self._height
         force = kc * gap / (1.0 + kc * self._compliance) if gap > 0.0 else 0.0
-        return StaticContact(force_N=float(force), displacement=self.catenary.shape.displacement + force * self._response,
-                             compliance_m_per_N=self._compliance, static_height_m=self._height)
+        return self._contact(force)

@@ -150,22 +150,11 @@ def refused_before_stepping(err: MasterError) -> bool:
     return isinstance(err, ScenarioError) or summary is None or summary.steps == 0
 
 
-def central_span_presag(catenary_params) -> dict:
-    """Dropper lengths of the central span (index n_spans // 2) and the shape-finding residual."""
-    shape = catenary_fmu.build(catenary_params).shape
-    per_span = len(catenary_params["geometry.dropper_positions_m"])
-    span = catenary_params["geometry.n_spans"] // 2
-    lengths_m = shape.dropper_lengths[per_span * span: per_span * (span + 1)]
-    return {"dropper_lengths_mm": [1e3 * float(length) for length in lengths_m],
-            "max_presag_error_mm": 1e3 * shape.max_error_m,
-            "iterations": int(shape.iterations)}
-
-
 def run_catenary_presag(args) -> int:
     params = parameters_with_overrides(args.set)["catenary"]
     if args.json is not None:
         check_json_target(args.json)
-    presag = central_span_presag(params)
+    presag = catenary_fmu.central_span_presag(params)
     span = params["geometry.n_spans"] // 2
     span_length = params["geometry.span_length_m"]
     print(f"dropper lengths of span {span + 1} of {params['geometry.n_spans']} "

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 from catenary_fmu.parameters import default_parameters as catenary_defaults
+from catenary_fmu.parameters import wave_speed_m_per_s
 from modelkit.parameters import ParameterError, ParameterSet, parse_assignment
 from pantograph_fmu.parameters import default_parameters as pantograph_defaults
 
@@ -20,11 +21,6 @@ DESIGN_SHARE_OF_WAVE_SPEED = 0.7
 # cases lift the contact wire by 50-100 mm; an uplift beyond this share of the system height
 # (0.3 m of 1.2 m for the reference catenary) is far outside what the model is meant for.
 VALID_UPLIFT_SHARE_OF_SYSTEM_HEIGHT = 0.25
-
-
-def wave_speed_m_per_s(tension_N: float, linear_mass_kg_per_m: float) -> float:
-    """The contact wire's transverse wave speed, sqrt(T / rho)."""
-    return math.sqrt(tension_N / linear_mass_kg_per_m)
 
 
 def speed_notes(speed_kmh: float, tension_N: float, linear_mass_kg_per_m: float) -> list[str]:

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 import catenary_fmu
+from catenary_fmu.initial import StaticContactSolver
 from catenary_fmu.geometry import CONTACT_W
 from modelkit.integrators import GeneralizedAlpha
 from pantograph_fmu.lumped import LumpedPantograph, PantographDynamics
@@ -39,13 +40,8 @@ def support_column(i: int) -> str:
 
 def static_contact(catenary, pantograph: LumpedPantograph, x_track: float):
     """Catenary and pantograph in static contact at ``x_track``: (force, catenary displacement, pantograph q)."""
-    dofs, shape = catenary.contact_interpolation(x_track)
-    unit = np.zeros(catenary.structure.n_dofs)
-    unit[dofs] = shape
-    response = catenary.shape.static_response(unit)
-    height = catenary.wire_height(catenary.shape.displacement, x_track)
-    force, q = pantograph.static_contact(height, float(shape @ response[dofs]), catenary.contact_stiffness)
-    return force, catenary.shape.displacement + force * response, q
+    contact, q = StaticContactSolver(catenary).with_pantograph(x_track, pantograph)
+    return contact.force_N, contact.displacement, q
 
 
 def simulate(catenary_params, pantograph_params, progress: bool = False) -> RunResult:
