@@ -21,7 +21,7 @@ from pantocat import fmubuild
 from test_fmus import Instance
 
 TOY = Path(__file__).parent / "toy_models"
-SPEC = fmubuild.ModelSpec("Lag", "lag_fmu/fmu/lag_slave.py", ("lag_fmu", "modelkit"), (), (),
+SPEC = fmubuild.ModelSpec("Lag", "lag_fmu/fmu/lag_slave.py", ("lag_fmu",), (), (),
                           "lag_fmu/fmu/README.md", root=TOY)
 
 

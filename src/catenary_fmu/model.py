@@ -122,7 +122,7 @@ class CatenaryModel:
                 f"{state.contact_force_N:.3f} N")
 
     def state_from_fields(self, fields: list) -> CatenaryState:
-        """The state back from its serialised fields (``modelkit.fmustate.state_from_bytes``)."""
+        """The state back from its serialised fields (``fmuruntime.fmustate.state_from_bytes``)."""
         motion, *contact = fields
         return CatenaryState(State(**motion), *contact)
 

@@ -52,21 +52,24 @@ class BuildError(RuntimeError):
 @dataclass(frozen=True)
 class ModelSpec:
     """An FMU to build: a model package (the ``modelkit.model`` protocol, a parameter file) and its
-    slave script (a variable table on ``modelkit.fmislave.ModelSlave``)."""
+    slave script (a variable table on ``fmuruntime.fmislave.ModelSlave``)."""
     name: str                      # model identifier = slave class name = FMU file name
     slave: str                     # slave script, relative to root
-    packages: tuple[str, ...]      # bundled packages (top-level names under root, or under src/: modelkit)
+    packages: tuple[str, ...]      # the model's packages (top-level names under root); RUNTIME comes along
     requires: tuple[str, ...]      # third-party modules imported before the bundle (checked on load)
     requirements: tuple[str, ...]  # their distributions, for resources/requirements.txt
     readme: str                    # FMU documentation, relative to root
     root: Path = SRC               # where the model package, slave script and readme are
 
 
+# Bundled into every FMU with the model's own packages: the models' framework and the FMU runtime.
+RUNTIME = ("modelkit", "fmuruntime")
+
 MODELS = {
-    "Catenary": ModelSpec("Catenary", "catenary_fmu/fmu/catenary_slave.py", ("catenary_fmu", "modelkit"),
+    "Catenary": ModelSpec("Catenary", "catenary_fmu/fmu/catenary_slave.py", ("catenary_fmu",),
                           ("numpy", "scipy.sparse", "numba"), ("numpy", "scipy", "numba"),
                           "catenary_fmu/fmu/README.md"),
-    "Pantograph": ModelSpec("Pantograph", "pantograph_fmu/fmu/pantograph_slave.py", ("pantograph_fmu", "modelkit"),
+    "Pantograph": ModelSpec("Pantograph", "pantograph_fmu/fmu/pantograph_slave.py", ("pantograph_fmu",),
                             ("numpy",), ("numpy",), "pantograph_fmu/fmu/README.md"),
 }
 
@@ -99,7 +102,7 @@ def _bundled_files(root: Path) -> list[Path]:
 def bundled_source(text: str, rel: Path, packages: tuple[str, ...]) -> str:
     """``text`` of the module at ``rel`` (under src/) with its absolute imports of ``packages`` relative.
 
-    In the FMU the bundled packages are subpackages of one package (see ``modelkit.bundle.Bundle``),
+    In the FMU the bundled packages are subpackages of one package (see ``fmuruntime.bundle.Bundle``),
     so ``from modelkit.integrators import X`` in ``catenary_fmu/dynamics.py`` becomes
     ``from ..modelkit.integrators import X``.
 
@@ -133,9 +136,9 @@ if locals() is not globals():
 
 
 def _slave_support():
-    """``modelkit.fmislave`` of this FMU's bundle, on the pythonfmu the FMU runs on (imported once).
+    """``fmuruntime.fmislave`` of this FMU's bundle, on the pythonfmu the FMU runs on (imported once).
 
-    The bundle's package is made at the folder the FMU was extracted to; ``modelkit.bundle``
+    The bundle's package is made at the folder the FMU was extracted to; ``fmuruntime.bundle``
     may point it at a persistent copy when the slave is instantiated."""
     import importlib
     import sys
@@ -147,26 +150,27 @@ def _slave_support():
     if package not in sys.modules:
         sys.modules[package] = types.ModuleType(package, f"FMU bundle {BUNDLE_ID}")
         sys.modules[package].__path__ = [str(resources / "python-bundle")]
-    bundle = importlib.import_module(f"{package}.modelkit.bundle")
-    return bundle.import_injected(f"{package}.modelkit.fmislave",
+    bundle = importlib.import_module(f"{package}.fmuruntime.bundle")
+    return bundle.import_injected(f"{package}.fmuruntime.fmislave",
                                   pythonfmu=bundle.pythonfmu_for(resources, BUNDLE_ID))
 '''.strip()
 
 
 def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
     """Write the slave script, its bundle and requirements into ``workdir``; return the script and bundle info."""
-    from modelkit.bundle import BUNDLE_DIR, BUNDLE_INFO, SOURCE_MTIME_NS
+    from fmuruntime.bundle import BUNDLE_DIR, BUNDLE_INFO, SOURCE_MTIME_NS
 
     bundle = workdir / BUNDLE_DIR
     manifest = {}
-    for package in spec.packages:
+    packages = tuple(dict.fromkeys((*spec.packages, *RUNTIME)))
+    for package in packages:
         base = spec.root if (spec.root / package).is_dir() else SRC
         for path in _bundled_files(base / package):
             rel = path.relative_to(base).as_posix()
             target = bundle / rel
             target.parent.mkdir(parents=True, exist_ok=True)
             if path.suffix == ".py":
-                target.write_text(bundled_source(path.read_text(encoding="utf-8"), Path(rel), spec.packages),
+                target.write_text(bundled_source(path.read_text(encoding="utf-8"), Path(rel), packages),
                                   encoding="utf-8")
             else:
                 shutil.copy2(path, target)
@@ -178,7 +182,7 @@ def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
                            "slave": hashlib.sha256((template + BUNDLE_LOADER).encode()).hexdigest(),
                            "pythonfmu": _version("pythonfmu")}, sort_keys=True)
     bundle_id = hashlib.sha256(identity.encode()).hexdigest()[:12]
-    info = {"id": bundle_id, "model": spec.name, "version": version, "packages": list(spec.packages),
+    info = {"id": bundle_id, "model": spec.name, "version": version, "packages": list(packages),
             "requires": list(spec.requires), "pythonfmu": _version("pythonfmu"), "manifest": manifest}
     (bundle / BUNDLE_INFO).write_text(json.dumps(info, indent=1), encoding="utf-8")
 
@@ -229,7 +233,7 @@ def _number(value, integer: bool) -> str:
 
 def complete_model_description(xml: bytes, slave, pythonfmu_version: str) -> bytes:
     """``modelDescription.xml`` of pythonfmu plus units, bounds and the ModelStructure of ``slave``."""
-    from modelkit.units import UNIT_DEFINITIONS
+    from fmuruntime.units import UNIT_DEFINITIONS
 
     root = ET.fromstring(xml)
     _strip_whitespace(root)
@@ -258,7 +262,7 @@ def complete_model_description(xml: bytes, slave, pythonfmu_version: str) -> byt
 
     unknown = sorted(units - set(UNIT_DEFINITIONS))
     if unknown:
-        raise BuildError(f"no unit definition for {', '.join(unknown)} (add it to modelkit.units.UNIT_DEFINITIONS)")
+        raise BuildError(f"no unit definition for {', '.join(unknown)} (add it to fmuruntime.units.UNIT_DEFINITIONS)")
     definitions = ET.Element("UnitDefinitions")
     for unit in sorted(units):
         exponents = {k: v for k, v in UNIT_DEFINITIONS[unit].items() if k != "factor"}
@@ -420,7 +424,7 @@ def ship_compiled_kernels(fmu: Path, info: dict) -> int:
     """
     import subprocess
 
-    from modelkit.bundle import BUNDLE_DIR, CACHE_ENV
+    from fmuruntime.bundle import BUNDLE_DIR, CACHE_ENV
 
     with tempfile.TemporaryDirectory(prefix="pantocat-kernels-") as tmp:
         run = subprocess.run([sys.executable, "-c", _WARM_UP, str(fmu)], env={**os.environ, CACHE_ENV: tmp},

@@ -3,7 +3,7 @@
 ``pantocat.fmubuild`` (``make fmus``) copies this file into the FMU as
 ``resources/pantocat_catenary_<bundle id>.py`` (a module name no other FMU or build
 uses), fills in ``BUNDLE_ID`` and writes the bundle loader in; the model packages
-travel in ``resources/python-bundle`` and are imported in isolation (``modelkit.bundle``).
+travel in ``resources/python-bundle`` and are imported in isolation (``fmuruntime.bundle``).
 Interface and behaviour: ``src/catenary_fmu/fmu/README.md``.
 
 Keep module-level code free of file access: pythonfmu's native side executes this

@@ -3,7 +3,7 @@
 ``pantocat.fmubuild`` (``make fmus``) copies this file into the FMU as
 ``resources/pantocat_pantograph_<bundle id>.py``, fills in ``BUNDLE_ID`` and writes
 the bundle loader in; the model packages travel in ``resources/python-bundle`` and are
-imported in isolation (``modelkit.bundle``). Interface and behaviour: ``src/pantograph_fmu/fmu/README.md``.
+imported in isolation (``fmuruntime.bundle``). Interface and behaviour: ``src/pantograph_fmu/fmu/README.md``.
 
 Keep module-level code free of file access: pythonfmu's native side executes this
 file a second time on every instantiation, in the namespace of the first import.

@@ -2,8 +2,8 @@
 
 The physics stays plain numpy code in the model packages; a slave only maps FMI
 variables onto it. :class:`ModelSlave` gives every slave the same services; the
-bundle of model code each FMU carries is :mod:`modelkit.bundle`, its saved states
-:mod:`modelkit.fmustate`, the units of its variables :mod:`modelkit.units` (and the
+bundle of model code each FMU carries is :mod:`fmuruntime.bundle`, its saved states
+:mod:`fmuruntime.fmustate`, the units of its variables :mod:`fmuruntime.units` (and the
 FMU's linux64 binary, ``pantocat/native/fmi2_loader.c``, loads Python in a C host and
 makes the process exit clean in every host).
 
@@ -20,14 +20,14 @@ makes the process exit clean in every host).
   adds the one reference each that the wrapper will take too many.
   A :class:`~modelkit.errors.ModelError` is reported by its message alone, any other
   exception with its type and origin. A numba cache file that cannot be loaded is
-  deleted and the call repeated (:meth:`~modelkit.bundle.Bundle.discard_damaged_compile_cache`).
+  deleted and the call repeated (:meth:`~fmuruntime.bundle.Bundle.discard_damaged_compile_cache`).
 - **FMU state** that is the *whole* internal state, as plain values and numpy
   arrays, with a byte (de)serialisation that never raises inside the wrapper's
   static calls.
 
 The slave script's loader (written into it by ``pantocat.fmubuild``) imports this
 module from the FMU's bundle with ``pythonfmu`` already in its namespace: the pythonfmu
-the FMU runs on (:func:`modelkit.bundle.pythonfmu_for`).
+the FMU runs on (:func:`fmuruntime.bundle.pythonfmu_for`).
 """
 from __future__ import annotations
 
@@ -39,13 +39,14 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from .bundle import Bundle, forget_resources_path
-from .errors import ModelError
+from modelkit.errors import ModelError
+from modelkit.model import StepMayShrink
+
 from .fmustate import SavedState, SerializedFields, state_from_bytes, state_to_bytes
-from .model import StepMayShrink
 from .units import strip_unit, unit_of
 
 # The pythonfmu this FMU runs on: put here by the slave script's loader before this module runs
-# (``modelkit.bundle.pythonfmu_for``: the host's, or the FMU's own copy); else the installed one.
+# (``fmuruntime.bundle.pythonfmu_for``: the host's, or the FMU's own copy); else the installed one.
 if "pythonfmu" not in globals():
     import pythonfmu
 Fmi2Slave, Real, Integer, Boolean, String = (pythonfmu.Fmi2Slave, pythonfmu.Real, pythonfmu.Integer,

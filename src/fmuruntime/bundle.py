@@ -43,7 +43,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from .errors import ModelError
+from modelkit.errors import ModelError
 
 BUNDLE_DIR = "python-bundle"
 BUNDLE_INFO = "BUNDLE.json"
