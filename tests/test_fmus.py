@@ -285,7 +285,7 @@ def test_fmu_state_round_trip_is_bit_identical(pair, serialized):
 def test_variable_step_size(pair):
     """A doStep with another h works, and equals the working tree's physics stepped with that h."""
     from catenary_fmu.dynamics import CatenaryDynamics
-    from catenary_fmu.initial import StaticContactSolver
+    from catenary_fmu.static_contact import StaticContactSolver
     from modelkit.integrators import GeneralizedAlpha
 
     cat, pan = pair

@@ -8,7 +8,7 @@ import pytest
 
 import catenary_fmu
 from catenary_fmu.geometry import CONTACT_V, CONTACT_VSLOPE
-from catenary_fmu.initial import StaticContactSolver
+from catenary_fmu.static_contact import StaticContactSolver
 from catenary_fmu.parameters import default_parameters as catenary_defaults
 from pantograph_fmu.lumped import LumpedPantograph, PantographDynamics
 from modelkit.integrators import GeneralizedAlpha

@@ -29,7 +29,7 @@ from modelkit.model import StepSizeCache, finite_input
 from . import build
 from .dynamics import CatenaryDynamics, State
 from .geometry import CONTACT_W
-from .initial import StaticContactSolver
+from .static_contact import StaticContactSolver
 
 STEPPERS_KEPT = 4  # time steppers (one per communication step size) kept factorised
 

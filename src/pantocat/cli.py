@@ -32,11 +32,11 @@ from catenary_fmu.statics import ShapeFindingError
 from master import MasterError, ScenarioError
 from modelkit.parameters import parse_assignment
 
-from . import __version__, models
+from . import __version__, parameter_sets
 from .cosim import run_scenario
 from .en50318 import analysed_section
 from .interrupts import exit_status, handling_signals, received
-from .models import parameters_with_overrides
+from .parameter_sets import parameters_with_overrides
 from .outputs import OutputFolder
 from .studies import SENSITIVITY, format_markdown, run_variation
 from .validation import CASE, format_table, validate_en50318
@@ -70,7 +70,7 @@ def positive_speed(text: str) -> float:
 
 def speed_notes(speed_kmh: float, catenary_params) -> list[str]:
     """Warnings for a speed near or beyond the wave speed of ``catenary_params``' contact wire."""
-    return models.speed_notes(speed_kmh, catenary_params["contact_wire.tension_N"],
+    return parameter_sets.speed_notes(speed_kmh, catenary_params["contact_wire.tension_N"],
                               catenary_params["contact_wire.linear_mass_kg_per_m"])
 
 

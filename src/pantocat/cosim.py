@@ -19,7 +19,7 @@ import pandas as pd
 import master
 
 from .en50318 import SECTION_SLACK_M, analysed_section, verdicts
-from .models import speed_notes, validity_warnings
+from .parameter_sets import speed_notes, validity_warnings
 from .outputs import OutputFolder
 
 CATENARY_MODEL, PANTOGRAPH_MODEL = "Catenary", "Pantograph"
@@ -93,7 +93,7 @@ def speed_warnings(scenario, overrides: dict) -> list[str]:
 
 
 def result_warnings(scenario, results_csv: Path, overrides: dict) -> list[str]:
-    """Warnings for recorded results outside the catenary model's validity (see models.validity_warnings)."""
+    """Warnings for recorded results outside the catenary model's validity (see parameter_sets.validity_warnings)."""
     catenary = component_of_model(scenario, CATENARY_MODEL)
     if catenary is None:
         return []

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 import catenary_fmu
-from catenary_fmu.initial import StaticContactSolver
+from catenary_fmu.static_contact import StaticContactSolver
 from catenary_fmu.geometry import CONTACT_W
 from modelkit.integrators import GeneralizedAlpha
 from pantograph_fmu.lumped import LumpedPantograph, PantographDynamics

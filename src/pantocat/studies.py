@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .en50318 import QUANTITIES, check, statistics
-from .models import parameters_with_overrides
+from .parameter_sets import parameters_with_overrides
 from .standalone import simulate
 
 

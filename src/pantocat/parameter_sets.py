@@ -1,4 +1,5 @@
-"""The models pantocat runs, their default parameters, and model-prefixed overrides.
+"""The parameter sets pantocat runs (defaults, model-prefixed overrides), and the checks of a speed
+and of results against what the models are valid for.
 
 >>> params = parameters_with_overrides(["catenary.contact_wire.tension_N=18000"])
 >>> params["catenary"]["contact_wire.tension_N"], params["pantograph"]["uplift.static_force_N"]
