@@ -48,9 +48,9 @@ def variables(execution, slave):
             for v in execution.slave_variables(slave)}
 
 
-@pytest.fixture(scope="module")
-def libcosim_run(project_tree):
-    scenario = project_tree / "scenarios" / "en50318_300kmh.ssd"
+def libcosim_forces(scenario: Path, duration_s: float):
+    """libcosim's run of ``scenario`` (an .ssd or a packed .ssp) as it is: the catenary's contact force
+    at t = 0, 1 ms, ..., and the pantograph's last speed and position."""
     execution = CosimExecution.from_ssp_file(str(scenario))
     catenary = execution.slave_index_from_instance_name("Catenary")
     pantograph = execution.slave_index_from_instance_name("Pantograph")
@@ -61,11 +61,24 @@ def libcosim_run(project_tree):
     execution.add_observer(series)
     execution.add_observer(last)
     series.start_time_series(catenary, value_reference=force_ref, variable_type=CosimVariableType.REAL)
-    assert execution.simulate_until(target_time=int(DURATION_S * NS))
-    samples = int(round(DURATION_S / STEP_S)) + 1
+    assert execution.simulate_until(target_time=int(duration_s * NS))
+    samples = int(round(duration_s / STEP_S)) + 1
     *_, forces = series.time_series_real_samples(catenary, force_ref, from_step=0, sample_count=samples)
     speed, position = last.last_real_values(pantograph, [pan["speed_m_per_s"], pan["pantograph_position_m"]])
-    return {"scenario": scenario, "force": np.asarray(forces), "speed": speed, "position": position}
+    return np.asarray(forces), speed, position
+
+
+@pytest.fixture(scope="module")
+def libcosim_run(project_tree):
+    scenario = project_tree / "scenarios" / "en50318_300kmh.ssd"
+    forces, speed, position = libcosim_forces(scenario, DURATION_S)
+    return {"scenario": scenario, "force": forces, "speed": speed, "position": position}
+
+
+def test_libcosim_runs_the_packed_scenario_as_the_loose_one(libcosim_run, built_fmus):
+    forces, speed, _ = libcosim_forces(built_fmus["Catenary"].parent / "en50318_300kmh.ssp", 0.2)
+    assert speed == pytest.approx(300 / 3.6) and forces.size >= 200
+    assert np.array_equal(forces, libcosim_run["force"][:forces.size])
 
 
 def ours(scenario: Path, out: Path, **settings) -> np.ndarray:
