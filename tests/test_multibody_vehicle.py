@@ -42,7 +42,7 @@ def test_body_and_bogie_frequencies_against_the_textbook_formulas(setup):
 def test_roof_response_to_a_harmonic_rail_against_the_frequency_response(setup):
     """Both rails z = A cos(Ω x): each wheel sees it delayed by its distance behind the first."""
     p, vehicle = setup
-    speed = p["vehicle.speed_kmh"] / 3.6
+    speed = p["run.speed_kmh"] / 3.6
     wavelength, amplitude = 25.0, 1e-3
     wavenumber = 2 * np.pi / wavelength
     omega = wavenumber * speed
@@ -69,7 +69,7 @@ def test_roof_response_to_a_harmonic_rail_against_the_frequency_response(setup):
 def test_a_wheel_can_lift_off_and_the_run_goes_on(setup):
     """A 3 mm dip, 1 m long, in both rails at 160 km/h: the rail falls away faster than a wheelset can follow."""
     p, vehicle = setup
-    speed = p["vehicle.speed_kmh"] / 3.6
+    speed = p["run.speed_kmh"] / 3.6
     scheme = GeneralizedAlpha.named("hht", 1e-3, 0.05)
     state = at_rest(vehicle)
     lifted, forces_late = False, []
@@ -89,7 +89,7 @@ def test_a_wheel_can_lift_off_and_the_run_goes_on(setup):
 def test_vehicle_state_save_and_restore_on_the_irregular_track_is_bit_identical(setup):
     p, vehicle = setup
     track = TrackProfile.from_parameters(p)
-    speed = p["vehicle.speed_kmh"] / 3.6
+    speed = p["run.speed_kmh"] / 3.6
     scheme = GeneralizedAlpha.named("hht", 1e-3, 0.05)
 
     def rails(t):

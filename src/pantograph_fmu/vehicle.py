@@ -63,6 +63,7 @@ class Vehicle:
     roof_row: np.ndarray                # w of the pantograph base (on the car body)
     roof_height_m: float
     knee_leading: bool
+    leading_wheelset_ahead_m: float     # the leading wheelset's distance ahead of the pantograph base
 
     @property
     def static_deflection_m(self) -> float:
@@ -110,7 +111,7 @@ class Vehicle:
         hertz = v["hertz_coefficient_m_per_N23"] * v["wheel_radius_m"] ** -0.149
         return cls(m, k, c, np.array(rows), np.array(delay), np.array(rail, dtype=int), weight_N / 8, hertz,
                    _point(CAR_BODY, v["pantograph_position_m"], 0.0), v["roof_height_m"],
-                   v["pantograph_knee_leading"])
+                   v["pantograph_knee_leading"], float(wheelset_x[0] - v["pantograph_position_m"]))
 
     def contact_forces_N(self, q: np.ndarray, rail_heights_m: np.ndarray):
         """Wheel–rail forces P [N] (compression positive, 0 when lifted) and their stiffnesses dP/dδ [N/m]."""
@@ -160,6 +161,33 @@ def at_rest(vehicle: Vehicle) -> VehicleState:
     """The static equilibrium on a smooth track."""
     zeros = np.zeros(COORDINATES)
     return VehicleState(0.0, zeros, zeros.copy(), zeros.copy(), zeros.copy())
+
+
+def at_rest_on(vehicle: Vehicle, rail_heights_m: np.ndarray, time_s: float = 0.0,
+               tolerance_m: float = 1e-13, max_iterations: int = 30) -> VehicleState:
+    """The static equilibrium with each wheel's rail at ``rail_heights_m`` (8,): K q = Bᵀ (P(q) − P₀) (Newton).
+
+    >>> from pantograph_fmu.multibody.pantograph import default_parameters
+    >>> vehicle = Vehicle.from_parameters(default_parameters())
+    >>> state = at_rest_on(vehicle, np.full(8, 1e-3))      # the whole track 1 mm higher
+    >>> round(float(vehicle.roof_row @ state.q) * 1e3, 9)
+    1.0
+    """
+    k, b = vehicle.stiffness_N_per_m, vehicle.contact_rows
+    # from the linearised contact's answer: rails millimetres off lift every wheel of q = 0 (δ₀ = 74 µm)
+    k_contact = 1.5 * vehicle.static_wheel_load_N / vehicle.static_deflection_m
+    q = np.linalg.solve(vehicle.linear_stiffness_N_per_m(), b.T @ (k_contact * rail_heights_m))
+    for _ in range(max_iterations):
+        force, stiffness = vehicle.contact_forces_N(q, rail_heights_m)
+        dq = np.linalg.solve(k + (b.T * stiffness) @ b, k @ q - b.T @ (force - vehicle.static_wheel_load_N))
+        q = q - dq
+        if np.abs(dq).max() <= tolerance_m:
+            break
+    else:
+        raise RuntimeError("the vehicle's static equilibrium on the track did not converge")
+    force, _ = vehicle.contact_forces_N(q, rail_heights_m)
+    zeros = np.zeros(COORDINATES)
+    return VehicleState(float(time_s), q, zeros, zeros.copy(), b.T @ (force - vehicle.static_wheel_load_N))
 
 
 def step(vehicle: Vehicle, scheme: GeneralizedAlpha, state: VehicleState, rail_heights_m: np.ndarray,

@@ -1,0 +1,239 @@
+"""The multibody pantograph on the rail vehicle over the track, as a co-simulation component sees it
+(the ``modelkit.model`` protocol).
+
+One model: the rail vehicle (``vehicle.py``) runs at ``run.speed_kmh`` over the two rails'
+profiles (``track.py``; the leading wheelset at the pantograph's position along the track plus
+its distance ahead), and its car body's bounce and pitch move the base of the planar multibody
+pantograph (``multibody/``) on the roof (``Vehicle.base_motion``). The coupling is one way: the
+pantograph's ≈ 25 kg and ≈ 110 N on a 32 t car body are left out of the vehicle's equations.
+
+Catenary side, as the EN 50318 Pantograph FMU: input ``contact_force_N`` (end of step), outputs
+``head_height_m`` and ``head_velocity_m_per_s`` of the contact strip, upwards from the nominal
+contact-wire height, ``pantograph_position_m`` and ``speed_m_per_s``. The datum: the base
+frame's mounting plane at rest (vehicle at rest on a smooth track) lies
+``drive.nominal_working_height_m`` below the nominal contact-wire height, so a head at the
+nominal working height is at the nominal wire height, under the nominal static force.
+
+The head's roll is not modelled (the planar chain carries the total force; see
+``multibody/README.md``): ``lateral_position_m`` and ``head_rolling_moment_Nm`` are accepted
+and checked, and change nothing.
+
+Switches: ``friction.enabled`` (joint friction), ``vehicle.enabled`` (false: the base stays
+fixed and the vehicle is not stepped), ``track.smooth`` (flat rails), ``track.seed``.
+
+>>> from pantograph_fmu.multibody.pantograph import default_parameters
+>>> model = PantographVehicleModel.from_parameters(default_parameters(), log=None)
+>>> state = model.initial_state(dict.fromkeys(INPUTS, 0.0), t=0.0)   # at rest under initial.contact_force_N
+>>> round(model.outputs(state)["working_height_m"], 9)                 # the nominal working height at 110 N
+1.7
+>>> model.outputs(model.step(state, {**dict.fromkeys(INPUTS, 0.0), "contact_force_N": 110.0}, 0.0, 1e-3)
+...               )["pantograph_position_m"]                           # 160 km/h for 1 ms
+0.044444444444444446
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from modelkit.errors import ModelError
+from modelkit.integrators import GeneralizedAlpha
+from modelkit.model import StepMayShrink, StepSizeCache
+
+from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
+from .multibody.pantograph import LOADED_BODIES, Pantograph, build
+from .track import TrackProfile
+from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on, step as vehicle_step
+
+STEPPERS_KEPT = 4
+# External loads on the pantograph (the force-table FMUs' outputs), the multibody system's input names:
+# x along the pantograph's x axis (from the lower-arm pivot towards the knee), z upwards, at the centre of mass.
+EXTERNAL_INPUTS = tuple(f"{body}_{kind}" for body in LOADED_BODIES for kind in ("force_x_N", "force_z_N", "moment_Nm"))
+# Accepted for the interface and not modelled (no head roll in the planar chain).
+ROLL_INPUTS = ("lateral_position_m", "head_rolling_moment_Nm")
+INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ROLL_INPUTS)
+WHEELS = 8
+
+
+class RunningPantographVehicle(NamedTuple):
+    """The pantograph's and the vehicle's motion at a time (vehicle None when switched off), and the
+    time the run started. A named tuple of values: a step makes a new one."""
+    pantograph: State
+    vehicle: VehicleState | None
+    contact_force_N: float          # the contact force the state was reached under (end of step)
+    time_s: float
+    start_time_s: float
+
+
+def _finite(inputs, name: str) -> float:
+    value = inputs[name]
+    if not math.isfinite(value):
+        raise ModelError(f"{name} = {value!r} is not a finite number")
+    return value
+
+
+def _placed_on(q: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Body coordinates (x, z, θ) given in the base frame, moved rigidly with the base's pose (x, z, θ)."""
+    bodies = q.reshape(-1, 3).copy()
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    x, z = bodies[:, 0].copy(), bodies[:, 1]
+    bodies[:, 0] = pose[0] + c * x - s * z
+    bodies[:, 1] = pose[1] + s * x + c * z
+    bodies[:, 2] += pose[2]
+    return bodies.reshape(-1)
+
+
+class PantographVehicleModel:
+    """The pantograph (stepper with friction on or off), the vehicle and the track, steppers by step size."""
+
+    def __init__(self, pantograph: Pantograph, vehicle: Vehicle, track: TrackProfile, p):
+        self.p, self.pantograph, self.vehicle, self.track = p, pantograph, vehicle, track
+        self.vehicle_enabled = bool(p["vehicle.enabled"])
+        self.speed_m_per_s, self.start_position_m = p["run.speed_kmh"] / 3.6, p["run.start_position_m"]
+        self.hht_alpha = p["solver.hht_alpha"]
+        self.stepper = Stepper(pantograph.system, scheme_parameters("hht", hht_alpha=self.hht_alpha),
+                               friction=pantograph.friction)
+        self.vehicle_schemes = StepSizeCache(STEPPERS_KEPT)
+        s = pantograph.system
+        contact = s.input_index("contact_force_N")
+        self.head_body, self.contact_offset = int(s.force_body[contact]), s.force_s[contact].copy()
+        self.lower_arm, self.upper_arm = s.body("lower_arm"), s.body("upper_arm")
+        self.nominal_height_m = p["drive.nominal_working_height_m"]
+        self._last_vehicle_step = None   # (state stepped from, h, result): a fixed-point iteration repeats it
+
+    @classmethod
+    def from_parameters(cls, p, log) -> "PantographVehicleModel":
+        try:  # the builders name the parameter that is wrong
+            pantograph = build(p)
+            vehicle = Vehicle.from_parameters(p)     # checked even when switched off
+            track = TrackProfile.from_parameters(p)
+        except ValueError as err:
+            raise ModelError(str(err)) from None
+        if log is not None:
+            log.info(f"multibody pantograph built: drive torque {pantograph.drive_torque_Nm:.1f} N m at "
+                     f"{p['drive.nominal_working_height_m']} m, friction {'on' if pantograph.friction else 'off'}, "
+                     f"vehicle {'on' if p['vehicle.enabled'] else 'off (fixed base)'}, "
+                     f"track {'smooth' if p['track.smooth'] else 'irregular, seed %d' % p['track.seed']}")
+        return cls(pantograph, vehicle, track, p)
+
+    # -- pieces -------------------------------------------------------------------------------------
+    def position_m(self, time_s: float, start_time_s: float) -> float:
+        return self.start_position_m + self.speed_m_per_s * (time_s - start_time_s)
+
+    def rail_heights_m(self, position_m: float) -> np.ndarray:
+        """Each wheel's rail height (8,), wheels as ``Vehicle.contact_rows`` (wheelset i // 2, left then right)."""
+        v = self.vehicle
+        wheelsets = position_m + v.leading_wheelset_ahead_m - v.wheel_delay_m[::2]
+        return self.track.heights_m(wheelsets)[v.wheel_rail, np.arange(WHEELS) // 2]
+
+    def base_motion(self, vehicle: VehicleState | None):
+        if vehicle is None:
+            return np.zeros(3), np.zeros(3)
+        return self.vehicle.base_motion(vehicle.q, vehicle.v)
+
+    def _pantograph_inputs(self, inputs, force_N: float) -> np.ndarray:
+        for name in ROLL_INPUTS:
+            _finite(inputs, name)
+        return self.pantograph.inputs(force_N, **{name: _finite(inputs, name) for name in EXTERNAL_INPUTS})
+
+    def _vehicle_step(self, vehicle: VehicleState, t: float, h: float, start_time_s: float) -> VehicleState:
+        """The vehicle one step on (it does not depend on the contact force, so a step repeated from the
+        same state, as a fixed-point iteration does, is taken from the last one: the same numbers)."""
+        last = self._last_vehicle_step
+        if last is not None and last[0] is vehicle and last[1] == h:
+            return last[2]
+        scheme = self.vehicle_schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
+        try:
+            stepped = vehicle_step(self.vehicle, scheme, vehicle,
+                                   self.rail_heights_m(self.position_m(t + h, start_time_s)))
+        except RuntimeError as err:
+            raise StepMayShrink(str(err)) from None
+        self._last_vehicle_step = (vehicle, h, stepped)
+        return stepped
+
+    # -- the protocol -------------------------------------------------------------------------------
+    def initial_state(self, inputs, t: float) -> RunningPantographVehicle:
+        """At rest: the vehicle on the rails at the start position, the pantograph on its base in static
+        equilibrium (friction free, so every joint sticks) under the contact force, the input
+        (``initial.use_contact_force_input``) or ``initial.contact_force_N``, and the external loads.
+
+        The equilibrium is found on a level base and moved with the base's static pose; with the car
+        body pitched (about 1e-4 rad on an irregular track) gravity is then off by that angle, which
+        the consistent initial accelerations absorb."""
+        force = _finite(inputs, "contact_force_N") if self.p["initial.use_contact_force_input"] \
+            else self.p["initial.contact_force_N"]
+        u = self._pantograph_inputs(inputs, force)
+        vehicle = None if not self.vehicle_enabled else at_rest_on(self.vehicle, self.rail_heights_m(
+            self.position_m(t, t)), time_s=t)
+        pose, velocity = self.base_motion(vehicle)
+        s = self.pantograph.system
+        try:
+            q, _ = static_equilibrium(s, s.reference_q, u)
+        except ConvergenceError as err:
+            raise ModelError(f"no static equilibrium of the pantograph under contact_force_N = {force} N: {err}") \
+                from None
+        height = self._contact_point(q)[0][1]
+        low, high = self.p["working_range.lowest_m"], self.p["working_range.highest_m"]
+        if not low <= height <= high:
+            raise ModelError(f"under a contact force of {force} N the pantograph would stand at {height:.3f} m, "
+                             f"outside its working range {low}-{high} m (working_range.*)")
+        state = self.stepper.initial_state(_placed_on(q, pose), np.zeros(s.coordinate_count), u, time_s=t,
+                                           base_pose=pose, base_velocity=velocity)
+        return RunningPantographVehicle(state, vehicle, float(force), t, t)
+
+    def step(self, state: RunningPantographVehicle, inputs, t: float, h: float) -> RunningPantographVehicle:
+        force = _finite(inputs, "contact_force_N")
+        u = self._pantograph_inputs(inputs, force)
+        vehicle = None if state.vehicle is None else self._vehicle_step(state.vehicle, t, h, state.start_time_s)
+        pose, velocity = self.base_motion(vehicle)
+        try:
+            pantograph = self.stepper.step(state.pantograph, h, u, base_pose=pose, base_velocity=velocity)
+        except ConvergenceError as err:
+            raise StepMayShrink(str(err)) from None
+        return RunningPantographVehicle(pantograph, vehicle, float(force), state.time_s + h, state.start_time_s)
+
+    def _contact_point(self, q: np.ndarray, v: np.ndarray | None = None):
+        """Position (x, z) of the contact strip and its vertical velocity."""
+        b = 3 * self.head_body
+        angle = q[b + 2]
+        c, s = math.cos(angle), math.sin(angle)
+        arm_x = c * self.contact_offset[0] - s * self.contact_offset[1]
+        arm_z = s * self.contact_offset[0] + c * self.contact_offset[1]
+        position = (q[b] + arm_x, q[b + 1] + arm_z)
+        return position, (None if v is None else v[b + 1] + v[b + 2] * arm_x)
+
+    def outputs(self, state: RunningPantographVehicle) -> dict:
+        m, vehicle = state.pantograph, state.vehicle
+        (x, z), dz = self._contact_point(m.q, m.v)
+        pose, velocity = self.base_motion(vehicle)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        if vehicle is None:
+            wheel_forces = [self.vehicle.static_wheel_load_N] * WHEELS   # no vehicle dynamics: at rest
+            roll = 0.0
+        else:
+            forces, _ = self.vehicle.contact_forces_N(vehicle.q, self.rail_heights_m(
+                self.position_m(state.time_s, state.start_time_s)))
+            wheel_forces, roll = forces.tolist(), float(vehicle.q[CAR_BODY + 2])
+        return {"head_height_m": float(z - self.nominal_height_m), "head_velocity_m_per_s": float(dz),
+                "pantograph_position_m": float(self.position_m(state.time_s, state.start_time_s)),
+                "speed_m_per_s": float(self.speed_m_per_s),
+                "working_height_m": float(-s * (x - pose[0]) + c * (z - pose[1])),
+                "lower_arm_angle_rad": float(m.q[3 * self.lower_arm + 2]),
+                "upper_arm_angle_rad": float(m.q[3 * self.upper_arm + 2]),
+                "head_pitch_rad": float(m.q[3 * self.head_body + 2]),
+                "base_height_m": float(pose[1]), "base_velocity_m_per_s": float(velocity[1]),
+                "base_pitch_rad": float(pose[2]), "base_roll_rad": roll,
+                "wheel_rail_force_N": wheel_forces}
+
+    def describe(self, state: RunningPantographVehicle) -> str:
+        out = self.outputs(state)
+        return (f"at rest under a contact force of {state.contact_force_N:.3f} N, working height "
+                f"{out['working_height_m']:.4f} m, head at {out['head_height_m']:.6f} m; vehicle "
+                f"{'on the track' if state.vehicle is not None else 'off (fixed base)'}")
+
+    def state_from_fields(self, fields: list) -> RunningPantographVehicle:
+        """The state back from its serialised fields (dataclasses as dicts)."""
+        pantograph, vehicle, force, time_s, start_time_s = fields
+        return RunningPantographVehicle(State(**pantograph), None if vehicle is None else VehicleState(**vehicle),
+                                        force, time_s, start_time_s)

@@ -1,0 +1,165 @@
+"""The pantograph–vehicle model (``pantograph_fmu.vehicle_model``) without FMI: statics, state values,
+the ablation switches, and the smooth-track fixed-base case against the multibody pantograph alone."""
+import numpy as np
+import pytest
+
+from modelkit.errors import ModelError
+from modelkit.fmustate import state_from_bytes, state_to_bytes
+from pantograph_fmu.multibody.integrator import Stepper, scheme_parameters
+from pantograph_fmu.multibody.pantograph import default_parameters, static_characteristic
+from pantograph_fmu.vehicle_model import INPUTS, PantographVehicleModel
+
+H = 1e-3
+
+
+def model_with(**overrides):
+    p = default_parameters().with_overrides({k.replace("__", "."): v for k, v in overrides.items()})
+    return PantographVehicleModel.from_parameters(p, log=None)
+
+
+def inputs(force_N=110.0, **extra):
+    return {**dict.fromkeys(INPUTS, 0.0), "contact_force_N": force_N, **extra}
+
+
+def run(model, state, steps, force_N=110.0, t0=0.0):
+    """The states after each step under a constant contact force, and the outputs of each."""
+    out = []
+    for i in range(steps):
+        state = model.step(state, inputs(force_N), t0 + i * H, H)
+        out.append(model.outputs(state))
+    return state, out
+
+
+@pytest.fixture(scope="module")
+def smooth_fixed():
+    return model_with(track__smooth=True, vehicle__enabled=False)
+
+
+@pytest.mark.parametrize("force_N", [104.0, 110.0, 118.0])
+def test_initial_state_is_the_static_equilibrium_under_the_contact_force(smooth_fixed, force_N):
+    model = model_with(track__smooth=True, vehicle__enabled=False, initial__use_contact_force_input=True)
+    state = model.initial_state(inputs(force_N), t=0.0)
+    start = model.outputs(state)
+    # the rigid-wire characteristic at that working height gives the same force
+    held_force, _ = static_characteristic(model.pantograph, [start["working_height_m"]])
+    assert held_force[0] == pytest.approx(force_N, abs=1e-6)
+    # 110 N at the nominal working height, the nominal contact-wire height; the slope there is -50 N/m
+    # (the drive's design) in series with the head suspension
+    assert start["head_height_m"] == pytest.approx(start["working_height_m"] - 1.7, abs=1e-12)
+    assert start["head_height_m"] == pytest.approx((110.0 - force_N) / (1 / (1 / 50.0 + 1 / 3930.0)),
+                                                   rel=0.1, abs=1e-9)
+    _, out = run(model, state, 300, force_N)
+    assert max(abs(o["head_height_m"] - start["head_height_m"]) for o in out) < 1e-9
+    assert max(abs(o["head_velocity_m_per_s"]) for o in out) < 1e-8
+
+
+def test_initial_state_under_the_parameter_unless_told_to_use_the_input():
+    model = model_with(track__smooth=True, vehicle__enabled=False)      # use_contact_force_input false
+    state = model.initial_state(inputs(0.0), t=0.0)                     # an importer's unsolved 0 N
+    assert state.contact_force_N == model.p["initial.contact_force_N"]
+    assert model.outputs(state)["working_height_m"] == pytest.approx(1.7, abs=1e-9)
+
+
+def test_smooth_track_and_fixed_base_is_the_multibody_pantograph_alone(smooth_fixed):
+    model = smooth_fixed
+    state = model.initial_state(inputs(), t=0.0)
+    pantograph = model.pantograph
+    stepper = Stepper(pantograph.system, scheme_parameters("hht", hht_alpha=model.p["solver.hht_alpha"]),
+                      friction=pantograph.friction)
+    alone = state.pantograph
+    for i in range(400):
+        force = 110.0 + 8.0 * np.sin(2 * np.pi * 3.0 * (i + 1) * H)
+        state = model.step(state, inputs(force), i * H, H)
+        alone = stepper.step(alone, H, pantograph.inputs(force))
+        assert np.array_equal(state.pantograph.q, alone.q) and np.array_equal(state.pantograph.v, alone.v)
+    assert model.outputs(state)["base_height_m"] == 0.0
+
+
+def test_a_step_makes_a_new_state_and_a_saved_one_continues_bit_for_bit():
+    model = model_with()                                    # everything on: friction, vehicle, irregular track
+    state, _ = run(model, model.initial_state(inputs(), 0.0), 50)
+    saved = state
+    copies = [a.copy() for a in (saved.pantograph.q, saved.pantograph.v, saved.vehicle.q, saved.vehicle.v)]
+    forces = 110.0 + 10.0 * np.sin(np.arange(100) * 0.05)
+
+    def continue_from(start):
+        s, heights = start, []
+        for i, f in enumerate(forces):
+            s = model.step(s, inputs(f), (50 + i) * H, H)
+            heights.append(model.outputs(s)["head_height_m"])
+        return s, heights
+
+    end, first = continue_from(saved)
+    for a, b in zip(copies, (saved.pantograph.q, saved.pantograph.v, saved.vehicle.q, saved.vehicle.v)):
+        assert np.array_equal(a, b)                          # the saved state was not written into
+    again, second = continue_from(saved)
+    assert first == second
+    restored = model.state_from_fields(state_from_bytes(state_to_bytes(saved)))
+    _, third = continue_from(restored)
+    assert first == third
+    fresh = model_with()                                     # another instance of the same parameters
+    _, fourth = continue_from(fresh.state_from_fields(state_from_bytes(state_to_bytes(saved))))
+    assert first == fourth
+    assert np.array_equal(end.pantograph.q, again.pantograph.q)
+
+
+def test_friction_switch_holds_or_frees_the_linkage_under_a_small_force_change():
+    """A 2 N step (4 N at the head's overshoot, the head being nearly undamped) is below the friction
+    half-width (5.0 N at the nominal height): with friction the linkage sticks and only the head
+    suspension gives, on average 2 N / 3930 N/m; without, the linkage gives way (towards 2 N / 50 N/m)."""
+    drops, arm = {}, {}
+    for friction in (True, False):
+        model = model_with(track__smooth=True, vehicle__enabled=False, friction__enabled=friction)
+        state = model.initial_state(inputs(), 0.0)
+        start = model.outputs(state)["lower_arm_angle_rad"]
+        _, out = run(model, state, 1500, force_N=112.0)
+        drops[friction] = 1.7 - np.mean([o["working_height_m"] for o in out[500:]])   # ~ 4 head periods
+        arm[friction] = max(abs(o["lower_arm_angle_rad"] - start) for o in out)
+    assert drops[True] == pytest.approx(2.0 / 3930.0, rel=0.05)
+    assert arm[True] < 1e-6
+    assert drops[False] > 20 * drops[True] and arm[False] > 1e-2
+
+
+def test_vehicle_and_track_switches_move_the_base_or_not():
+    def base(**overrides):
+        model = model_with(**overrides)
+        _, out = run(model, model.initial_state(inputs(), 0.0), 1000)
+        return np.array([o["base_height_m"] for o in out]), out
+
+    irregular, out = base()
+    assert irregular.std() > 1e-4                            # the roof moves on a medium-quality track
+    wheels = np.array([o["wheel_rail_force_N"] for o in out])
+    assert wheels.shape == (1000, 8) and wheels.std(axis=0).min() > 100.0
+    assert wheels.mean() == pytest.approx(54527.0, rel=0.01)  # the static wheel load on average
+    smooth, _ = base(track__smooth=True)
+    assert np.abs(smooth).max() < 1e-12                      # at rest on a flat track
+    fixed, out = base(vehicle__enabled=False)
+    assert not fixed.any() and all(o["base_pitch_rad"] == 0.0 for o in out)
+    other_seed, _ = base(track__seed=2)
+    assert not np.allclose(other_seed, irregular)
+    same_seed, _ = base()
+    assert np.array_equal(same_seed, irregular)
+
+
+def test_inputs_the_planar_model_does_not_use_are_accepted_and_checked(smooth_fixed):
+    model = smooth_fixed
+    state = model.initial_state(inputs(), 0.0)
+    plain = model.step(state, inputs(), 0.0, H)
+    offset = model.step(state, inputs(lateral_position_m=0.2, head_rolling_moment_Nm=5.0), 0.0, H)
+    assert np.array_equal(plain.pantograph.q, offset.pantograph.q)
+    lifted = model.step(state, inputs(head_force_z_N=20.0), 0.0, H)     # an aerodynamic uplift on the head
+    assert model.outputs(lifted)["head_velocity_m_per_s"] > model.outputs(plain)["head_velocity_m_per_s"]
+    with pytest.raises(ModelError, match="lateral_position_m"):
+        model.step(state, inputs(lateral_position_m=float("nan")), 0.0, H)
+    with pytest.raises(ModelError, match="contact_force_N"):
+        model.step(state, inputs(float("inf")), 0.0, H)
+
+
+def test_bad_parameters_are_refused_with_their_names():
+    with pytest.raises(ModelError, match="working height"):
+        model_with(lower_arm__length_m=0.6)
+    with pytest.raises(ModelError, match="vehicle.wheelbase_m"):
+        model_with(vehicle__wheelbase_m=25.0)
+    model = model_with(track__smooth=True, vehicle__enabled=False, initial__use_contact_force_input=True)
+    with pytest.raises(ModelError, match="contact"):
+        model.initial_state(inputs(0.0), 0.0)               # would stand far above its working range
