@@ -2,13 +2,16 @@
 
 >>> unit_of("contact_wire.tension_N"), unit_of("uplift_support_m[3]"), strip_unit("tension_N")
 ('N', 'm', 'tension')
+>>> unit_of("track.psd_cutoff_rad_per_m"), unit_of("track.psd_A_m_rad"), unit_of("head_moment_Nm")
+('rad/m', 'm.rad', 'N.m')
 """
 from __future__ import annotations
 
 # Unit from the suffix of a name (the parameter files' convention); longest suffix first.
 _UNIT_SUFFIXES = (
     ("_kg_per_m", "kg/m"), ("_Ns_per_m", "N.s/m"), ("_N_per_m", "N/m"), ("_m_per_s", "m/s"),
-    ("_per_s", "1/s"), ("_Nm2", "N.m2"), ("_kmh", "km/h"), ("_rad", "rad"), ("_kg", "kg"),
+    ("_rad_per_m", "rad/m"), ("_per_s", "1/s"), ("_Nm2", "N.m2"), ("_kgm2", "kg.m2"), ("_kmh", "km/h"),
+    ("_m_rad", "m.rad"), ("_rad", "rad"), ("_deg", "deg"), ("_kg", "kg"), ("_Nm", "N.m"),
     ("_N", "N"), ("_m", "m"), ("_s", "s"),
 )
 # FMI 2.0 UnitDefinitions: SI base-unit exponents (and factor) of every unit used.
@@ -25,6 +28,11 @@ UNIT_DEFINITIONS = {
     "s": {"s": 1},
     "1/s": {"s": -1},
     "rad": {"rad": 1},
+    "deg": {"rad": 1, "factor": 3.141592653589793 / 180},
+    "rad/m": {"rad": 1, "m": -1},
+    "m.rad": {"m": 1, "rad": 1},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "kg.m2": {"kg": 1, "m": 2},
 }
 
 

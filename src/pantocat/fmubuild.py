@@ -1,6 +1,6 @@
 """Build the pantocat FMUs (FMI 2.0 co-simulation, pythonfmu) and complete their model descriptions.
 
-    python -m pantocat.fmubuild --out fmus               # Catenary.fmu and Pantograph.fmu (make fmus)
+    python -m pantocat.fmubuild --out fmus               # Catenary, Pantograph, PantographVehicle (make fmus)
     python -m pantocat.fmubuild --out fmus Pantograph    # one of them
 
 With every model built, the shipped scenarios (``scenarios/*.ssd``) are also packed
@@ -68,6 +68,9 @@ MODELS = {
                           "catenary_fmu/fmu/README.md"),
     "Pantograph": ModelSpec("Pantograph", "pantograph_fmu/fmu/pantograph_slave.py", ("pantograph_fmu", "modelkit"),
                             ("numpy",), ("numpy",), "pantograph_fmu/fmu/README.md"),
+    "PantographVehicle": ModelSpec("PantographVehicle", "pantograph_fmu/fmu/pantograph_vehicle_slave.py",
+                                   ("pantograph_fmu", "modelkit"), ("numpy", "scipy.optimize", "numba"),
+                                   ("numpy", "scipy", "numba"), "pantograph_fmu/fmu/PantographVehicle.md"),
 }
 
 
