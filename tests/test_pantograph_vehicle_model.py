@@ -160,6 +160,16 @@ def test_bad_parameters_are_refused_with_their_names():
         model_with(lower_arm__length_m=0.6)
     with pytest.raises(ModelError, match="vehicle.wheelbase_m"):
         model_with(vehicle__wheelbase_m=25.0)
+
+
+def test_a_force_outside_the_working_range_continues_the_heights_and_cannot_start():
+    """What an initialization loop may try: heights monotone and continuous through the range's ends."""
     model = model_with(track__smooth=True, vehicle__enabled=False, initial__use_contact_force_input=True)
-    with pytest.raises(ModelError, match="contact"):
-        model.initial_state(inputs(0.0), 0.0)               # would stand far above its working range
+    top_N, bottom_N = model.range_forces_N
+    heights = [model.outputs(model.initial_state(inputs(f), 0.0))["head_height_m"]
+               for f in (0.0, top_N - 1e-6, top_N + 1e-6, bottom_N - 1e-6, bottom_N + 1e-6, 300.0)]
+    assert heights[1] == pytest.approx(heights[2], abs=1e-7) and heights[3] == pytest.approx(heights[4], abs=1e-7)
+    assert heights == sorted(heights, reverse=True)
+    assert heights[2] == pytest.approx(2.4 - 1.7, abs=1e-6) and heights[3] == pytest.approx(1.0 - 1.7, abs=1e-6)
+    with pytest.raises(ModelError, match="above its working range"):
+        model.step(model.initial_state(inputs(0.0), 0.0), inputs(0.0), 0.0, H)

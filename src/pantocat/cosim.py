@@ -1,7 +1,9 @@
 """Co-simulated runs: a scenario through the master, its results, and their EN 50318 evaluation.
 
 The master knows FMI and SSP only; this module knows that a scenario holding
-pantocat's Catenary and Pantograph FMUs is a pantograph–catenary run, finds
+pantocat's Catenary FMU and one of its pantograph FMUs (Pantograph, the EN 50318
+two-mass model, or PantographVehicle, the multibody pantograph on the rail vehicle;
+the same catenary-side interface) is a pantograph–catenary run, finds
 them by their FMU model identifiers (not by the names a scenario gives them)
 and evaluates the recorded contact force and support uplift as
 :mod:`pantocat.en50318` does for the standalone solver.
@@ -18,7 +20,7 @@ import pandas as pd
 
 import master
 
-CATENARY_MODEL, PANTOGRAPH_MODEL = "Catenary", "Pantograph"
+CATENARY_MODEL, PANTOGRAPH_MODELS = "Catenary", ("Pantograph", "PantographVehicle")
 
 
 @dataclass
@@ -31,9 +33,11 @@ class CosimResult:
     support_positions_m: np.ndarray
 
 
-def component_of_model(scenario, model_identifier: str):
+def component_of_model(scenario, model_identifiers: str | tuple[str, ...]):
+    """The one component whose FMU has one of ``model_identifiers`` (None if none or several)."""
+    wanted = (model_identifiers,) if isinstance(model_identifiers, str) else model_identifiers
     found = [c for c in scenario.components.values()
-             if c.model_description.coSimulation.modelIdentifier == model_identifier]
+             if c.model_description.coSimulation.modelIdentifier in wanted]
     return found[0] if len(found) == 1 else None
 
 
@@ -51,7 +55,7 @@ def parameter_value(scenario, component, name: str, overrides: dict):
 def evaluation_input(scenario, results_csv: Path, overrides: dict) -> CosimResult | None:
     """The run's history in the standalone column names, on the nominal time grid; None if not ours."""
     catenary = component_of_model(scenario, CATENARY_MODEL)
-    pantograph = component_of_model(scenario, PANTOGRAPH_MODEL)
+    pantograph = component_of_model(scenario, PANTOGRAPH_MODELS)
     if catenary is None or pantograph is None:
         return None
     n_spans = int(parameter_value(scenario, catenary, "geometry.n_spans", overrides))
@@ -112,7 +116,7 @@ def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = No
         report = summary.to_dict()
         evaluated = evaluation_input(scenario, results_csv, overrides)
         if evaluated is not None:
-            pantograph = component_of_model(scenario, PANTOGRAPH_MODEL)
+            pantograph = component_of_model(scenario, PANTOGRAPH_MODELS)
             speed = float(parameter_value(scenario, pantograph, "run.speed_kmh", overrides))
             report["speed_kmh"] = speed
             try:

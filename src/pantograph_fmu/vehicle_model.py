@@ -42,7 +42,7 @@ from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink, StepSizeCache
 
 from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
-from .multibody.pantograph import LOADED_BODIES, Pantograph, build
+from .multibody.pantograph import LOADED_BODIES, Pantograph, build, static_characteristic
 from .track import TrackProfile
 from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on, step as vehicle_step
 
@@ -64,6 +64,7 @@ class RunningPantographVehicle(NamedTuple):
     contact_force_N: float          # the contact force the state was reached under (end of step)
     time_s: float
     start_time_s: float
+    beyond_range_m: float = 0.0     # an initial state under a force outside the working range: see initial_state
 
 
 def _finite(inputs, name: str) -> float:
@@ -101,6 +102,11 @@ class PantographVehicleModel:
         self.lower_arm, self.upper_arm = s.body("lower_arm"), s.body("upper_arm")
         self.nominal_height_m = p["drive.nominal_working_height_m"]
         self._last_vehicle_step = None   # (state stepped from, h, result): a fixed-point iteration repeats it
+        # the static force at the ends of the working range, and the stiffness -dF/dW there (level base)
+        low, high, dw = p["working_range.lowest_m"], p["working_range.highest_m"], 1e-3
+        forces, _ = static_characteristic(pantograph, [low, low + dw, high - dw, high])
+        self.range_forces_N = (float(forces[3]), float(forces[0]))              # at the top, at the bottom
+        self.range_stiffness_N_per_m = (float(forces[2] - forces[3]) / dw, float(forces[0] - forces[1]) / dw)
 
     @classmethod
     def from_parameters(cls, p, log) -> "PantographVehicleModel":
@@ -160,10 +166,19 @@ class PantographVehicleModel:
 
         The equilibrium is found on a level base and moved with the base's static pose; with the car
         body pitched (about 1e-4 rad on an irregular track) gravity is then off by that angle, which
-        the consistent initial accelerations absorb."""
+        the consistent initial accelerations absorb.
+
+        A master solving the initialization loop may try any force, and a force outside what the
+        working range holds (65-137 N for the defaults) has no equilibrium: the state is then the one
+        at the end of the range, and its heights continue linearly beyond it (``beyond_range_m``, by the
+        static stiffness there), so that the loop stays smooth and monotone; a step from such a state is
+        refused."""
         force = _finite(inputs, "contact_force_N") if self.p["initial.use_contact_force_input"] \
             else self.p["initial.contact_force_N"]
-        u = self._pantograph_inputs(inputs, force)
+        (top_N, bottom_N), (top_k, bottom_k) = self.range_forces_N, self.range_stiffness_N_per_m
+        held = min(max(force, top_N), bottom_N)
+        beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
+        u = self._pantograph_inputs(inputs, held)
         vehicle = None if not self.vehicle_enabled else at_rest_on(self.vehicle, self.rail_heights_m(
             self.position_m(t, t)), time_s=t)
         pose, velocity = self.base_motion(vehicle)
@@ -171,18 +186,23 @@ class PantographVehicleModel:
         try:
             q, _ = static_equilibrium(s, s.reference_q, u)
         except ConvergenceError as err:
-            raise ModelError(f"no static equilibrium of the pantograph under contact_force_N = {force} N: {err}") \
+            raise ModelError(f"no static equilibrium of the pantograph under contact_force_N = {held} N: {err}") \
                 from None
         height = self._contact_point(q)[0][1]
         low, high = self.p["working_range.lowest_m"], self.p["working_range.highest_m"]
-        if not low <= height <= high:
+        if not low - 1e-9 <= height <= high + 1e-9:
             raise ModelError(f"under a contact force of {force} N the pantograph would stand at {height:.3f} m, "
                              f"outside its working range {low}-{high} m (working_range.*)")
         state = self.stepper.initial_state(_placed_on(q, pose), np.zeros(s.coordinate_count), u, time_s=t,
                                            base_pose=pose, base_velocity=velocity)
-        return RunningPantographVehicle(state, vehicle, float(force), t, t)
+        return RunningPantographVehicle(state, vehicle, float(force), t, t, float(beyond_m))
 
     def step(self, state: RunningPantographVehicle, inputs, t: float, h: float) -> RunningPantographVehicle:
+        if state.beyond_range_m:
+            raise ModelError(f"the pantograph cannot start under a contact force of {state.contact_force_N} N "
+                             f"(contact_force_N, initial.contact_force_N): it would stand "
+                             f"{abs(state.beyond_range_m):.3f} m {'above' if state.beyond_range_m > 0 else 'below'} "
+                             f"its working range (working_range.*)")
         force = _finite(inputs, "contact_force_N")
         u = self._pantograph_inputs(inputs, force)
         vehicle = None if state.vehicle is None else self._vehicle_step(state.vehicle, t, h, state.start_time_s)
@@ -215,10 +235,11 @@ class PantographVehicleModel:
             forces, _ = self.vehicle.contact_forces_N(vehicle.q, self.rail_heights_m(
                 self.position_m(state.time_s, state.start_time_s)))
             wheel_forces, roll = forces.tolist(), float(vehicle.q[CAR_BODY + 2])
+        z = z + state.beyond_range_m
         return {"head_height_m": float(z - self.nominal_height_m), "head_velocity_m_per_s": float(dz),
                 "pantograph_position_m": float(self.position_m(state.time_s, state.start_time_s)),
                 "speed_m_per_s": float(self.speed_m_per_s),
-                "working_height_m": float(-s * (x - pose[0]) + c * (z - pose[1])),
+                "working_height_m": float(-s * (x - pose[0]) + c * (z - pose[1])),  # (beyond_range_m: vertical)
                 "lower_arm_angle_rad": float(m.q[3 * self.lower_arm + 2]),
                 "upper_arm_angle_rad": float(m.q[3 * self.upper_arm + 2]),
                 "head_pitch_rad": float(m.q[3 * self.head_body + 2]),
@@ -234,6 +255,6 @@ class PantographVehicleModel:
 
     def state_from_fields(self, fields: list) -> RunningPantographVehicle:
         """The state back from its serialised fields (dataclasses as dicts)."""
-        pantograph, vehicle, force, time_s, start_time_s = fields
+        pantograph, vehicle, *rest = fields
         return RunningPantographVehicle(State(**pantograph), None if vehicle is None else VehicleState(**vehicle),
-                                        force, time_s, start_time_s)
+                                        *rest)
