@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
@@ -129,3 +130,40 @@ def test_variable_step_size_matches_the_model_stepped_alike(running):
     for name in ("head_height_m", "head_velocity_m_per_s", "base_height_m", "working_height_m"):
         assert inst.get(name) == expected[name], name     # the bundled copy of the same code, bit for bit
     assert inst.errors() == []
+
+
+# -- the scenario ------------------------------------------------------------------------------------
+SCENARIO = "multibody_160kmh.ssd"
+
+
+def test_scenario_runs_from_static_contact(project_tree, tmp_path):
+    """One second of the scenario on a 4-span catenary (the fast suite's share of the 600 m run): the
+    master's initialization loop finds the static contact, and the force stays sound."""
+    from pantocat.cosim import run_scenario
+
+    report = run_scenario(project_tree / "scenarios" / SCENARIO, tmp_path, stop_time=1.0, progress=False,
+                          overrides={"Catenary.geometry.n_spans": 4})
+    assert report["complete"] and report["rejected_steps"] == 0 and report["speed_kmh"] == 160.0
+    assert report["iterations_per_step"]["max"] <= 5
+    run = pd.read_csv(tmp_path / "results.csv")
+    force, head = run["Catenary.contact_force_N"].to_numpy(), run["PantographVehicle.head_height_m"].to_numpy()
+    # static contact at the first support: the wire is ~2.6 kN/m stiff there, the pantograph ~50 N/m, so
+    # the head stands ~ 4 cm up, a few N below the 110 N it has at the nominal height
+    assert 100.0 < force[0] < 110.0 and 0.03 < head[0] < 0.05
+    assert run["PantographVehicle.pantograph_position_m"].iloc[-1] == pytest.approx(160 / 3.6, rel=1e-9)
+    assert force.min() > 0.0 and 90.0 < force.mean() < 125.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("smooth", [False, True])
+def test_scenario_600_m_statistics_are_physically_sound(project_tree, tmp_path, smooth):
+    """The whole run (13.5 s, a few minutes): mean near the static force, no contact loss on a smooth track."""
+    from pantocat.cosim import run_scenario
+
+    overrides = {"PantographVehicle.track.smooth": True} if smooth else {}
+    report = run_scenario(project_tree / "scenarios" / SCENARIO, tmp_path, progress=False, overrides=overrides)
+    stats = report["en50318"]["statistics"]
+    assert report["complete"] and stats["mean_N"] == pytest.approx(110.0, abs=8.0)
+    assert 5.0 < stats["std_N"] < 40.0
+    if smooth:
+        assert stats["contact_loss_percent"] == 0.0
