@@ -19,6 +19,14 @@ Sections:
    standalone run (9 pairs): the median ratio of the whole runs (build or
    initialization included on both sides), the time loops' ratio, and the
    master's iterations per step. Hard target: whole-run ratio <= 1.5.
+6. The pantograph–vehicle model alone (``pantograph_fmu.vehicle_model``, everything on:
+   friction, vehicle, irregular track): the cost of one 1 ms step and of its parts
+   (pantograph, vehicle, track), and of a step repeated from the same state (what a
+   fixed-point iteration does). Aim: <= 50 us per step (reported, not enforced).
+7. ``scenarios/multibody_160kmh.ssd`` (600 m at 160 km/h through the master): its
+   real-time factor beside the EN 50318 co-simulation's of section 5, and the model's
+   step against the co-simulation's cost per step (aim: at most a third of the
+   catenary's; reported).
 
 The machine is shared and noisy, so every time is a median over repeats, and
 the comparisons are ratios of times measured in the same process. Everything
@@ -345,6 +353,90 @@ def print_cosim(cosim):
     return ratio
 
 
+# -- 6. the pantograph–vehicle model alone ------------------------------------------------------
+
+MULTIBODY_AIM_US = 50.0
+MULTIBODY_STEPS = 2000
+MULTIBODY_SCENARIO = os.path.join(os.path.dirname(SCENARIO), "multibody_160kmh.ssd")
+
+
+def measure_multibody_model():
+    """Median over BATCHES runs of MULTIBODY_STEPS steps under a varying contact force, and the parts."""
+    from pantograph_fmu.multibody.pantograph import default_parameters
+    from pantograph_fmu.vehicle import step as vehicle_step
+    from pantograph_fmu.vehicle_model import INPUTS, PantographVehicleModel
+    from modelkit.integrators import GeneralizedAlpha
+
+    model = PantographVehicleModel.from_parameters(default_parameters(), log=None)
+    h = 1e-3
+    loads = [{**dict.fromkeys(INPUTS, 0.0), "contact_force_N": 110.0 + 10.0 * np.sin(0.01 * i)}
+             for i in range(MULTIBODY_STEPS)]
+    start_state = model.initial_state(loads[0], 0.0)
+
+    def run_steps():
+        state = start_state
+        for i, load in enumerate(loads):
+            state = model.step(state, load, i * h, h)
+            model.outputs(state)
+        return state
+
+    run_steps()                                     # loads the numba caches
+    per_step = []
+    for _ in range(BATCHES):
+        begin = time.perf_counter()
+        state = run_steps()
+        per_step.append((time.perf_counter() - begin) / MULTIBODY_STEPS)
+    scheme = GeneralizedAlpha.named("hht", h, model.hht_alpha)
+    u = model.pantograph.inputs(110.0)
+    pose, velocity = model.base_motion(state.vehicle)
+    rails = model.rail_heights_m(model.position_m(state.time_s, state.start_time_s))
+    return {
+        "step_s": statistics.median(per_step),
+        "pantograph_s": median_seconds_per_call(
+            lambda: model.stepper.step(state.pantograph, h, u, base_pose=pose, base_velocity=velocity)),
+        "vehicle_s": median_seconds_per_call(lambda: vehicle_step(model.vehicle, scheme, state.vehicle, rails)),
+        "track_s": median_seconds_per_call(lambda: model.rail_heights_m(100.0)),
+        "outputs_s": median_seconds_per_call(lambda: model.outputs(state)),
+        "repeated_s": median_seconds_per_call(lambda: model.step(state, loads[0], state.time_s, h)),
+    }
+
+
+def print_multibody_model(m):
+    section(f"6. Pantograph-vehicle model alone, everything on, 1 ms steps (median of {BATCHES} runs of "
+            f"{MULTIBODY_STEPS} steps)")
+    us = {k: v * 1e6 for k, v in m.items()}
+    table([("one step with outputs", f"{us['step_s']:8.1f} us   aim <= {MULTIBODY_AIM_US:g} us: "
+                                     f"{'reached' if us['step_s'] <= MULTIBODY_AIM_US else 'not reached'}"),
+           ("  pantograph (multibody, friction)", f"{us['pantograph_s']:8.1f} us"),
+           ("  vehicle (HHT, Newton on the contacts)", f"{us['vehicle_s']:8.1f} us"),
+           ("  track heights at the wheelsets", f"{us['track_s']:8.1f} us"),
+           ("  outputs", f"{us['outputs_s']:8.1f} us"),
+           ("a step repeated from the same state", f"{us['repeated_s']:8.1f} us   (the vehicle's step reused)")])
+
+
+# -- 7. the multibody scenario -------------------------------------------------------------------
+
+def measure_multibody_scenario():
+    import master
+    summary = master.simulate(MULTIBODY_SCENARIO)
+    return {"wall_s": summary.wall_time_s, "loop_s": summary.wall_time_s - summary.initialization_time_s,
+            "simulated_s": summary.end_time - summary.start_time, "steps": summary.steps,
+            "iterations_mean": summary.iterations_per_step_mean}
+
+
+def print_multibody_scenario(run, cosim, model):
+    section("7. scenarios/multibody_160kmh.ssd: 600 m at 160 km/h through the master (one run)")
+    cosim_steps = cosim["pairs"][0]["steps"]
+    en50318_rtf = cosim["cosim_s"] / (cosim_steps * 1e-3)
+    loop_per_step = run["loop_s"] / run["steps"]
+    table([("whole run", f"{run['wall_s']:8.3f} s   ({run['steps']} steps, "
+                         f"{run['iterations_mean']:.3f} iterations per step)"),
+           ("real-time factor", f"{run['wall_s'] / run['simulated_s']:8.3f}     (EN 50318 co-simulation of "
+                                f"section 5: {en50318_rtf:.3f})"),
+           ("cost per step", f"{loop_per_step * 1e6:8.0f} us   (model step of section 6: "
+                             f"{model['step_s'] * 1e6:.0f} us, {model['step_s'] / loop_per_step:.0%} of it)")])
+
+
 # -- main --------------------------------------------------------------------------------------
 
 def main():
@@ -364,7 +456,12 @@ def main():
     peak_mib = measure_peak_memory()
     print_peak_memory(peak_mib)
 
-    cosim_ratio = print_cosim(measure_cosim())
+    cosim = measure_cosim()
+    cosim_ratio = print_cosim(cosim)
+
+    multibody = measure_multibody_model()
+    print_multibody_model(multibody)
+    print_multibody_scenario(measure_multibody_scenario(), cosim, multibody)
 
     rtf_ok = run["rtf"] <= RTF_TARGET
     peak_ok = peak_mib < PEAK_TARGET_MIB

@@ -137,11 +137,11 @@ SCENARIO = "multibody_160kmh.ssd"
 
 
 def test_scenario_runs_from_static_contact(project_tree, tmp_path):
-    """One second of the scenario on a 4-span catenary (the fast suite's share of the 600 m run): the
+    """Two seconds of the scenario on a 4-span catenary (the fast suite's share of the 600 m run): the
     master's initialization loop finds the static contact, and the force stays sound."""
     from pantocat.cosim import run_scenario
 
-    report = run_scenario(project_tree / "scenarios" / SCENARIO, tmp_path, stop_time=1.0, progress=False,
+    report = run_scenario(project_tree / "scenarios" / SCENARIO, tmp_path, stop_time=2.0, progress=False,
                           overrides={"Catenary.geometry.n_spans": 4})
     assert report["complete"] and report["rejected_steps"] == 0 and report["speed_kmh"] == 160.0
     assert report["iterations_per_step"]["max"] <= 5
@@ -150,7 +150,7 @@ def test_scenario_runs_from_static_contact(project_tree, tmp_path):
     # static contact at the first support: the wire is ~2.6 kN/m stiff there, the pantograph ~50 N/m, so
     # the head stands ~ 4 cm up, a few N below the 110 N it has at the nominal height
     assert 100.0 < force[0] < 110.0 and 0.03 < head[0] < 0.05
-    assert run["PantographVehicle.pantograph_position_m"].iloc[-1] == pytest.approx(160 / 3.6, rel=1e-9)
+    assert run["PantographVehicle.pantograph_position_m"].iloc[-1] == pytest.approx(2.0 * 160 / 3.6, rel=1e-9)
     assert force.min() > 0.0 and 90.0 < force.mean() < 125.0
 
 

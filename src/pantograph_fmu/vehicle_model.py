@@ -61,6 +61,7 @@ class RunningPantographVehicle(NamedTuple):
     time the run started. A named tuple of values: a step makes a new one."""
     pantograph: State
     vehicle: VehicleState | None
+    rail_heights_m: np.ndarray | None   # under each wheel, at time_s (the track's sum is costly: kept)
     contact_force_N: float          # the contact force the state was reached under (end of step)
     time_s: float
     start_time_s: float
@@ -143,20 +144,21 @@ class PantographVehicleModel:
             _finite(inputs, name)
         return self.pantograph.inputs(force_N, **{name: _finite(inputs, name) for name in EXTERNAL_INPUTS})
 
-    def _vehicle_step(self, vehicle: VehicleState, t: float, h: float, start_time_s: float) -> VehicleState:
-        """The vehicle one step on (it does not depend on the contact force, so a step repeated from the
-        same state, as a fixed-point iteration does, is taken from the last one: the same numbers)."""
+    def _vehicle_step(self, vehicle: VehicleState, t: float, h: float, start_time_s: float):
+        """The vehicle one step on, and the rails under its wheels (it does not depend on the contact force,
+        so a step repeated from the same state, as a fixed-point iteration does, is the last one's: the
+        same numbers)."""
         last = self._last_vehicle_step
         if last is not None and last[0] is vehicle and last[1] == h:
             return last[2]
         scheme = self.vehicle_schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
+        rails = self.rail_heights_m(self.position_m(t + h, start_time_s))
         try:
-            stepped = vehicle_step(self.vehicle, scheme, vehicle,
-                                   self.rail_heights_m(self.position_m(t + h, start_time_s)))
+            stepped = vehicle_step(self.vehicle, scheme, vehicle, rails)
         except RuntimeError as err:
             raise StepMayShrink(str(err)) from None
-        self._last_vehicle_step = (vehicle, h, stepped)
-        return stepped
+        self._last_vehicle_step = (vehicle, h, (stepped, rails))
+        return stepped, rails
 
     # -- the protocol -------------------------------------------------------------------------------
     def initial_state(self, inputs, t: float) -> RunningPantographVehicle:
@@ -179,8 +181,8 @@ class PantographVehicleModel:
         held = min(max(force, top_N), bottom_N)
         beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
         u = self._pantograph_inputs(inputs, held)
-        vehicle = None if not self.vehicle_enabled else at_rest_on(self.vehicle, self.rail_heights_m(
-            self.position_m(t, t)), time_s=t)
+        rails = self.rail_heights_m(self.position_m(t, t)) if self.vehicle_enabled else None
+        vehicle = None if rails is None else at_rest_on(self.vehicle, rails, time_s=t)
         pose, velocity = self.base_motion(vehicle)
         s = self.pantograph.system
         try:
@@ -195,7 +197,7 @@ class PantographVehicleModel:
                              f"outside its working range {low}-{high} m (working_range.*)")
         state = self.stepper.initial_state(_placed_on(q, pose), np.zeros(s.coordinate_count), u, time_s=t,
                                            base_pose=pose, base_velocity=velocity)
-        return RunningPantographVehicle(state, vehicle, float(force), t, t, float(beyond_m))
+        return RunningPantographVehicle(state, vehicle, rails, float(force), t, t, float(beyond_m))
 
     def step(self, state: RunningPantographVehicle, inputs, t: float, h: float) -> RunningPantographVehicle:
         if state.beyond_range_m:
@@ -205,13 +207,15 @@ class PantographVehicleModel:
                              f"its working range (working_range.*)")
         force = _finite(inputs, "contact_force_N")
         u = self._pantograph_inputs(inputs, force)
-        vehicle = None if state.vehicle is None else self._vehicle_step(state.vehicle, t, h, state.start_time_s)
+        vehicle, rails = (None, None) if state.vehicle is None else \
+            self._vehicle_step(state.vehicle, t, h, state.start_time_s)
         pose, velocity = self.base_motion(vehicle)
         try:
             pantograph = self.stepper.step(state.pantograph, h, u, base_pose=pose, base_velocity=velocity)
         except ConvergenceError as err:
             raise StepMayShrink(str(err)) from None
-        return RunningPantographVehicle(pantograph, vehicle, float(force), state.time_s + h, state.start_time_s)
+        return RunningPantographVehicle(pantograph, vehicle, rails, float(force), state.time_s + h,
+                                        state.start_time_s)
 
     def _contact_point(self, q: np.ndarray, v: np.ndarray | None = None):
         """Position (x, z) of the contact strip and its vertical velocity."""
@@ -232,8 +236,7 @@ class PantographVehicleModel:
             wheel_forces = [self.vehicle.static_wheel_load_N] * WHEELS   # no vehicle dynamics: at rest
             roll = 0.0
         else:
-            forces, _ = self.vehicle.contact_forces_N(vehicle.q, self.rail_heights_m(
-                self.position_m(state.time_s, state.start_time_s)))
+            forces, _ = self.vehicle.contact_forces_N(vehicle.q, state.rail_heights_m)
             wheel_forces, roll = forces.tolist(), float(vehicle.q[CAR_BODY + 2])
         z = z + state.beyond_range_m
         return {"head_height_m": float(z - self.nominal_height_m), "head_velocity_m_per_s": float(dz),
