@@ -28,6 +28,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from numba import njit
+
 from modelkit.integrators import GeneralizedAlpha
 from pantograph_fmu.multibody.model import GRAVITY_M_PER_S2
 
@@ -199,17 +201,31 @@ def step(vehicle: Vehicle, scheme: GeneralizedAlpha, state: VehicleState, rail_h
                        v_pred, np.zeros(COORDINATES), state.contact_load_N)
     c_m, c_c, c_k = scheme.effective_coefficients()
     k_eff = np.diag(c_m * m) + c_c * c + c_k * k
-    b = vehicle.contact_rows
-    q = d_pred.copy()
-    for _ in range(max_iterations):
-        force, stiffness = vehicle.contact_forces_N(q, rail_heights_m)
-        load = b.T @ (force - vehicle.static_wheel_load_N)
-        dq = np.linalg.solve(k_eff + c_k * (b.T * stiffness) @ b, k_eff @ q - known - c_k * load)
+    q, load, iterations = _contact_newton(k_eff, known, c_k, vehicle.contact_rows, d_pred,
+                                          np.asarray(rail_heights_m, float), vehicle.static_deflection_m,
+                                          vehicle.hertz_G_m_per_N23, vehicle.static_wheel_load_N, tolerance_m,
+                                          max_iterations)
+    if iterations < 0:
+        raise RuntimeError(f"vehicle step at t = {state.time_s:.6f} s did not converge")
+    v, a = scheme.correct(q, d_pred, v_pred)
+    return VehicleState(state.time_s + scheme.h, q, v, a, load)
+
+
+@njit(cache=True)
+def _contact_newton(k_eff, known, c_k, rows, q_start, rail_heights_m, static_deflection_m, hertz_G, static_load_N,
+                    tolerance_m, max_iterations):
+    """Newton on K_eff q = known + c_k Bᵀ (P(q) − P₀) (the contact law of ``Vehicle.contact_forces_N``):
+    q, the contact load Bᵀ (P − P₀) at q, and the iterations (−1: no convergence). Compiled: in numpy
+    the ≈ 3 iterations of a step cost ≈ 150 µs of call overhead."""
+    q = q_start.copy()
+    for iteration in range(1, max_iterations + 1):
+        pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
+        force = (pressed / hertz_G) ** 1.5
+        stiffness = 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
+        load = rows.T @ (force - static_load_N)
+        dq = np.linalg.solve(k_eff + c_k * (rows.T * stiffness) @ rows, k_eff @ q - known - c_k * load)
         q = q - dq
         if np.abs(dq).max() <= tolerance_m:
-            break
-    else:
-        raise RuntimeError(f"vehicle step at t = {state.time_s:.6f} s did not converge")
-    force, _ = vehicle.contact_forces_N(q, rail_heights_m)
-    v, a = scheme.correct(q, d_pred, v_pred)
-    return VehicleState(state.time_s + scheme.h, q, v, a, b.T @ (force - vehicle.static_wheel_load_N))
+            pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
+            return q, rows.T @ ((pressed / hertz_G) ** 1.5 - static_load_N), iteration
+    return q, np.zeros_like(q), -1
