@@ -173,3 +173,19 @@ def test_a_force_outside_the_working_range_continues_the_heights_and_cannot_star
     assert heights[2] == pytest.approx(2.4 - 1.7, abs=1e-6) and heights[3] == pytest.approx(1.0 - 1.7, abs=1e-6)
     with pytest.raises(ModelError, match="above its working range"):
         model.step(model.initial_state(inputs(0.0), 0.0), inputs(0.0), 0.0, H)
+
+
+def test_the_vehicle_starts_moving_with_the_track_without_an_impact():
+    """At rest on rails that rise under the running wheels at up to ~0.1 m/s, the wheelsets would be
+    struck (wheels lifting, 240 kN peaks); started quasi-statically they stay near the static load."""
+    model = model_with()
+    state = model.initial_state(inputs(), 0.0)
+    start = model.outputs(state)
+    _, out = run(model, state, 300)
+    wheels = np.array([o["wheel_rail_force_N"] for o in out])
+    static = model.vehicle.static_wheel_load_N
+    assert 0.75 * static < wheels.min() and wheels.max() < 1.25 * static
+    # the base moves on at the quasi-static rate it started with (the first step's mean velocity)
+    first = (out[0]["base_height_m"] - start["base_height_m"]) / H
+    assert start["base_velocity_m_per_s"] != 0.0
+    assert first == pytest.approx(start["base_velocity_m_per_s"], rel=0.05)

@@ -166,8 +166,15 @@ def at_rest(vehicle: Vehicle) -> VehicleState:
 
 
 def at_rest_on(vehicle: Vehicle, rail_heights_m: np.ndarray, time_s: float = 0.0,
-               tolerance_m: float = 1e-13, max_iterations: int = 30) -> VehicleState:
+               rail_velocities_m_per_s: np.ndarray | None = None, tolerance_m: float = 1e-13,
+               max_iterations: int = 30) -> VehicleState:
     """The static equilibrium with each wheel's rail at ``rail_heights_m`` (8,): K q = Bᵀ (P(q) − P₀) (Newton).
+
+    With the rails under the wheels moving at ``rail_velocities_m_per_s`` (a vehicle running over
+    an irregular track), the vehicle moves quasi-statically with them: the velocity is the static
+    solution's rate, (K + Bᵀ k_H B) q̇ = Bᵀ k_H ż_rail, and the acceleration balances the dampers,
+    M q̈ = −C q̇. Starting at rest instead, the wheelsets would be struck by rails rising at a tenth
+    of a metre per second at 160 km/h (wheels lifting, 240 kN peaks in the first 0.5 s).
 
     >>> from pantograph_fmu.multibody.pantograph import default_parameters
     >>> vehicle = Vehicle.from_parameters(default_parameters())
@@ -187,9 +194,12 @@ def at_rest_on(vehicle: Vehicle, rail_heights_m: np.ndarray, time_s: float = 0.0
             break
     else:
         raise RuntimeError("the vehicle's static equilibrium on the track did not converge")
-    force, _ = vehicle.contact_forces_N(q, rail_heights_m)
-    zeros = np.zeros(COORDINATES)
-    return VehicleState(float(time_s), q, zeros, zeros.copy(), b.T @ (force - vehicle.static_wheel_load_N))
+    force, stiffness = vehicle.contact_forces_N(q, rail_heights_m)
+    v = np.zeros(COORDINATES)
+    if rail_velocities_m_per_s is not None:
+        v = np.linalg.solve(k + (b.T * stiffness) @ b, b.T @ (stiffness * rail_velocities_m_per_s))
+    return VehicleState(float(time_s), q, v, -(vehicle.damping_Ns_per_m @ v) / vehicle.mass_kg,
+                        b.T @ (force - vehicle.static_wheel_load_N))
 
 
 def step(vehicle: Vehicle, scheme: GeneralizedAlpha, state: VehicleState, rail_heights_m: np.ndarray,

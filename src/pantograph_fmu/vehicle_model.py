@@ -54,6 +54,7 @@ EXTERNAL_INPUTS = tuple(f"{body}_{kind}" for body in LOADED_BODIES for kind in (
 ROLL_INPUTS = ("lateral_position_m", "head_rolling_moment_Nm")
 INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ROLL_INPUTS)
 WHEELS = 8
+RAIL_SLOPE_STEP_M = 1e-3    # central difference of the rail profile (shortest wavelength 3 m: error ~ 1e-7)
 
 
 class RunningPantographVehicle(NamedTuple):
@@ -84,6 +85,16 @@ def _placed_on(q: np.ndarray, pose: np.ndarray) -> np.ndarray:
     bodies[:, 1] = pose[1] + s * x + c * z
     bodies[:, 2] += pose[2]
     return bodies.reshape(-1)
+
+
+def _moving_with(q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    """Body velocities of bodies at ``q`` carried rigidly by the base at ``pose`` moving at ``velocity``."""
+    bodies = q.reshape(-1, 3)
+    v = np.empty_like(bodies)
+    v[:, 0] = velocity[0] - velocity[2] * (bodies[:, 1] - pose[1])
+    v[:, 1] = velocity[1] + velocity[2] * (bodies[:, 0] - pose[0])
+    v[:, 2] = velocity[2]
+    return v.reshape(-1)
 
 
 class PantographVehicleModel:
@@ -162,8 +173,8 @@ class PantographVehicleModel:
 
     # -- the protocol -------------------------------------------------------------------------------
     def initial_state(self, inputs, t: float) -> RunningPantographVehicle:
-        """At rest: the vehicle on the rails at the start position, the pantograph on its base in static
-        equilibrium (friction free, so every joint sticks) under the contact force, the input
+        """At rest: the vehicle on the rails at the start position (moving quasi-statically with them, see
+        ``vehicle.at_rest_on``), the pantograph carried by its base in static equilibrium (friction free, so every joint sticks) under the contact force, the input
         (``initial.use_contact_force_input``) or ``initial.contact_force_N``, and the external loads.
 
         The equilibrium is found on a level base and moved with the base's static pose; with the car
@@ -181,8 +192,12 @@ class PantographVehicleModel:
         held = min(max(force, top_N), bottom_N)
         beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
         u = self._pantograph_inputs(inputs, held)
-        rails = self.rail_heights_m(self.position_m(t, t)) if self.vehicle_enabled else None
-        vehicle = None if rails is None else at_rest_on(self.vehicle, rails, time_s=t)
+        rails = vehicle = None
+        if self.vehicle_enabled:
+            x, dx = self.position_m(t, t), RAIL_SLOPE_STEP_M
+            rails = self.rail_heights_m(x)
+            rate = (self.rail_heights_m(x + dx) - self.rail_heights_m(x - dx)) / (2 * dx) * self.speed_m_per_s
+            vehicle = at_rest_on(self.vehicle, rails, time_s=t, rail_velocities_m_per_s=rate)
         pose, velocity = self.base_motion(vehicle)
         s = self.pantograph.system
         try:
@@ -195,8 +210,9 @@ class PantographVehicleModel:
         if not low - 1e-9 <= height <= high + 1e-9:
             raise ModelError(f"under a contact force of {force} N the pantograph would stand at {height:.3f} m, "
                              f"outside its working range {low}-{high} m (working_range.*)")
-        state = self.stepper.initial_state(_placed_on(q, pose), np.zeros(s.coordinate_count), u, time_s=t,
-                                           base_pose=pose, base_velocity=velocity)
+        q = _placed_on(q, pose)
+        state = self.stepper.initial_state(q, _moving_with(q, pose, velocity), u, time_s=t, base_pose=pose,
+                                           base_velocity=velocity)
         return RunningPantographVehicle(state, vehicle, rails, float(force), t, t, float(beyond_m))
 
     def step(self, state: RunningPantographVehicle, inputs, t: float, h: float) -> RunningPantographVehicle:
