@@ -71,9 +71,11 @@ def test_model_description(fmus):
 def test_starts_at_rest_under_the_initial_force_whatever_the_input(fmus):
     inst = Instance(fmus, MODEL)
     inst.initialize({"contact_force_N": 0.0, "track.smooth": True})    # an importer's unsolved loop
-    assert inst.get("working_height_m") == pytest.approx(1.7, abs=1e-9)
-    assert abs(inst.get("head_height_m")) < 1e-9
-    inst.set({"initial.use_contact_force_input": True, "contact_force_N": 120.0})
+    # under initial.contact_force_N, the static contact at the EN 50318 catenary's first support: ~ 4 cm up
+    assert inst.get("head_height_m") == pytest.approx(0.041, abs=1e-3)
+    inst.set({"initial.use_contact_force_input": True, "contact_force_N": 110.0})
+    assert abs(inst.get("head_height_m")) < 1e-9                       # the nominal force at the nominal height
+    inst.set({"contact_force_N": 120.0})
     assert inst.get("head_height_m") < -0.1                            # pushed down 10 N at ~ 50 N/m
     inst.close()
 

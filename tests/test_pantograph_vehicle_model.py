@@ -57,7 +57,8 @@ def test_initial_state_under_the_parameter_unless_told_to_use_the_input():
     model = model_with(track__smooth=True, vehicle__enabled=False)      # use_contact_force_input false
     state = model.initial_state(inputs(0.0), t=0.0)                     # an importer's unsolved 0 N
     assert state.contact_force_N == model.p["initial.contact_force_N"]
-    assert model.outputs(state)["working_height_m"] == pytest.approx(1.7, abs=1e-9)
+    held_force, _ = static_characteristic(model.pantograph, [model.outputs(state)["working_height_m"]])
+    assert held_force[0] == pytest.approx(model.p["initial.contact_force_N"], abs=1e-6)
 
 
 def test_smooth_track_and_fixed_base_is_the_multibody_pantograph_alone(smooth_fixed):
@@ -109,8 +110,9 @@ def test_friction_switch_holds_or_frees_the_linkage_under_a_small_force_change()
     suspension gives, on average 2 N / 3930 N/m; without, the linkage gives way (towards 2 N / 50 N/m)."""
     drops, arm = {}, {}
     for friction in (True, False):
-        model = model_with(track__smooth=True, vehicle__enabled=False, friction__enabled=friction)
-        state = model.initial_state(inputs(), 0.0)
+        model = model_with(track__smooth=True, vehicle__enabled=False, friction__enabled=friction,
+                           initial__use_contact_force_input=True)
+        state = model.initial_state(inputs(110.0), 0.0)                 # at the nominal height
         start = model.outputs(state)["lower_arm_angle_rad"]
         _, out = run(model, state, 1500, force_N=112.0)
         drops[friction] = 1.7 - np.mean([o["working_height_m"] for o in out[500:]])   # ~ 4 head periods

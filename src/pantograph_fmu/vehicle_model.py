@@ -24,9 +24,9 @@ fixed and the vehicle is not stepped), ``track.smooth`` (flat rails), ``track.se
 >>> from pantograph_fmu.multibody.pantograph import default_parameters
 >>> model = PantographVehicleModel.from_parameters(default_parameters(), log=None)
 >>> state = model.initial_state(dict.fromkeys(INPUTS, 0.0), t=0.0)   # at rest under initial.contact_force_N
->>> round(model.outputs(state)["working_height_m"], 9)                 # the nominal working height at 110 N
-1.7
->>> model.outputs(model.step(state, {**dict.fromkeys(INPUTS, 0.0), "contact_force_N": 110.0}, 0.0, 1e-3)
+>>> round(model.outputs(state)["working_height_m"], 3)                 # 4 cm above the nominal, under 107.93 N
+1.741
+>>> model.outputs(model.step(state, {**dict.fromkeys(INPUTS, 0.0), "contact_force_N": 107.93}, 0.0, 1e-3)
 ...               )["pantograph_position_m"]                           # 160 km/h for 1 ms
 0.044444444444444446
 """
