@@ -1,7 +1,9 @@
 """Co-simulated runs: a scenario through the master, its results, and their EN 50318 evaluation.
 
 The master knows FMI and SSP only; this module knows that a scenario holding
-pantocat's Catenary and Pantograph FMUs is a pantograph–catenary run, finds
+pantocat's Catenary FMU and one of its pantograph FMUs (Pantograph, the EN 50318
+two-mass model, or PantographVehicle, the multibody pantograph on the rail vehicle;
+the same catenary-side interface) is a pantograph–catenary run, finds
 them by their FMU model identifiers (not by the names a scenario gives them)
 and evaluates the recorded contact force and support uplift as
 :mod:`pantocat.en50318` does for the standalone solver.
@@ -22,7 +24,8 @@ from .en50318 import SECTION_SLACK_M, analysed_section, verdicts
 from .parameter_sets import speed_notes, validity_warnings
 from .outputs import OutputFolder
 
-CATENARY_MODEL, PANTOGRAPH_MODEL = "Catenary", "Pantograph"
+# The pantograph FMUs a pantograph–catenary run may have: the EN 50318 one, the multibody one.
+CATENARY_MODEL, PANTOGRAPH_MODELS = "Catenary", ("Pantograph", "PantographVehicle")
 # Fields of the master's summary that the run's summary.json states in its own terms (status, reason).
 _RESTATED = ("complete", "error")
 
@@ -37,9 +40,11 @@ class CosimResult:
     support_positions_m: np.ndarray
 
 
-def component_of_model(scenario, model_identifier: str):
+def component_of_model(scenario, model_identifiers: str | tuple[str, ...]):
+    """The one component whose FMU has one of ``model_identifiers`` (None if none or several)."""
+    wanted = (model_identifiers,) if isinstance(model_identifiers, str) else model_identifiers
     found = [c for c in scenario.components.values()
-             if c.model_description.coSimulation.modelIdentifier == model_identifier]
+             if c.model_description.coSimulation.modelIdentifier in wanted]
     return found[0] if len(found) == 1 else None
 
 
@@ -57,7 +62,7 @@ def parameter_value(scenario, component, name: str, overrides: dict):
 def evaluation_input(scenario, results_csv: Path, overrides: dict) -> CosimResult | None:
     """The run's history in the standalone column names, on the nominal time grid; None if not ours."""
     catenary = component_of_model(scenario, CATENARY_MODEL)
-    pantograph = component_of_model(scenario, PANTOGRAPH_MODEL)
+    pantograph = component_of_model(scenario, PANTOGRAPH_MODELS)
     if catenary is None or pantograph is None:
         return None
     n_spans = int(parameter_value(scenario, catenary, "geometry.n_spans", overrides))
@@ -84,7 +89,7 @@ def evaluation_input(scenario, results_csv: Path, overrides: dict) -> CosimResul
 def speed_warnings(scenario, overrides: dict) -> list[str]:
     """The wave-speed notes for a pantograph–catenary scenario's speed (as ``validate`` gives them)."""
     catenary = component_of_model(scenario, CATENARY_MODEL)
-    pantograph = component_of_model(scenario, PANTOGRAPH_MODEL)
+    pantograph = component_of_model(scenario, PANTOGRAPH_MODELS)
     if catenary is None or pantograph is None:
         return []
     return speed_notes(float(parameter_value(scenario, pantograph, "run.speed_kmh", overrides)),
@@ -120,7 +125,7 @@ def evaluate(scenario, folder: OutputFolder, report: dict, overrides: dict) -> l
     evaluated = evaluation_input(scenario, results_csv, overrides)
     if evaluated is None:
         return notes
-    pantograph = component_of_model(scenario, PANTOGRAPH_MODEL)
+    pantograph = component_of_model(scenario, PANTOGRAPH_MODELS)
     speed = float(parameter_value(scenario, pantograph, "run.speed_kmh", overrides))
     report["speed_kmh"] = speed
     x0, x1 = analysed_section(evaluated.n_spans, evaluated.span_length_m)

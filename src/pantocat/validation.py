@@ -35,7 +35,7 @@ import master
 from modelkit.parameters import parse_assignment
 
 from . import en50318
-from .cosim import CATENARY_MODEL, PANTOGRAPH_MODEL, component_of_model, run_scenario
+from .cosim import CATENARY_MODEL, component_of_model, run_scenario
 from .outputs import OutputFolder
 from .plots import plot_contact_force, plot_support_uplift
 from .standalone import simulate
@@ -77,7 +77,8 @@ def run_via_fmu(scenario: Path, assignments, catenary_params, pantograph_params,
     """
     with master.read_scenario(scenario) as read:
         names = {}
-        for model, identifier in (("catenary", CATENARY_MODEL), ("pantograph", PANTOGRAPH_MODEL)):
+        # (the EN 50318 case: the catenary and the two-mass reference pantograph)
+        for model, identifier in (("catenary", CATENARY_MODEL), ("pantograph", "Pantograph")):
             component = component_of_model(read, identifier)
             if component is None:
                 raise master.InvalidScenarioError(f"no component of the {identifier} FMU, or more than one",

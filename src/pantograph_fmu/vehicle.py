@@ -28,6 +28,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from numba import njit
+
 from modelkit.integrators import GeneralizedAlpha
 from pantograph_fmu.multibody.model import GRAVITY_M_PER_S2
 
@@ -63,6 +65,7 @@ class Vehicle:
     roof_row: np.ndarray                # w of the pantograph base (on the car body)
     roof_height_m: float
     knee_leading: bool
+    leading_wheelset_ahead_m: float     # the leading wheelset's distance ahead of the pantograph base
 
     @property
     def static_deflection_m(self) -> float:
@@ -110,7 +113,7 @@ class Vehicle:
         hertz = v["hertz_coefficient_m_per_N23"] * v["wheel_radius_m"] ** -0.149
         return cls(m, k, c, np.array(rows), np.array(delay), np.array(rail, dtype=int), weight_N / 8, hertz,
                    _point(CAR_BODY, v["pantograph_position_m"], 0.0), v["roof_height_m"],
-                   v["pantograph_knee_leading"])
+                   v["pantograph_knee_leading"], float(wheelset_x[0] - v["pantograph_position_m"]))
 
     def contact_forces_N(self, q: np.ndarray, rail_heights_m: np.ndarray):
         """Wheel–rail forces P [N] (compression positive, 0 when lifted) and their stiffnesses dP/dδ [N/m]."""
@@ -162,6 +165,43 @@ def at_rest(vehicle: Vehicle) -> VehicleState:
     return VehicleState(0.0, zeros, zeros.copy(), zeros.copy(), zeros.copy())
 
 
+def at_rest_on(vehicle: Vehicle, rail_heights_m: np.ndarray, time_s: float = 0.0,
+               rail_velocities_m_per_s: np.ndarray | None = None, tolerance_m: float = 1e-13,
+               max_iterations: int = 30) -> VehicleState:
+    """The static equilibrium with each wheel's rail at ``rail_heights_m`` (8,): K q = Bᵀ (P(q) − P₀) (Newton).
+
+    With the rails under the wheels moving at ``rail_velocities_m_per_s`` (a vehicle running over
+    an irregular track), the vehicle moves quasi-statically with them: the velocity is the static
+    solution's rate, (K + Bᵀ k_H B) q̇ = Bᵀ k_H ż_rail, and the acceleration balances the dampers,
+    M q̈ = −C q̇. Starting at rest instead, the wheelsets would be struck by rails rising at a tenth
+    of a metre per second at 160 km/h (wheels lifting, 240 kN peaks in the first 0.5 s).
+
+    >>> from pantograph_fmu.multibody.pantograph import default_parameters
+    >>> vehicle = Vehicle.from_parameters(default_parameters())
+    >>> state = at_rest_on(vehicle, np.full(8, 1e-3))      # the whole track 1 mm higher
+    >>> round(float(vehicle.roof_row @ state.q) * 1e3, 9)
+    1.0
+    """
+    k, b = vehicle.stiffness_N_per_m, vehicle.contact_rows
+    # from the linearised contact's answer: rails millimetres off lift every wheel of q = 0 (δ₀ = 74 µm)
+    k_contact = 1.5 * vehicle.static_wheel_load_N / vehicle.static_deflection_m
+    q = np.linalg.solve(vehicle.linear_stiffness_N_per_m(), b.T @ (k_contact * rail_heights_m))
+    for _ in range(max_iterations):
+        force, stiffness = vehicle.contact_forces_N(q, rail_heights_m)
+        dq = np.linalg.solve(k + (b.T * stiffness) @ b, k @ q - b.T @ (force - vehicle.static_wheel_load_N))
+        q = q - dq
+        if np.abs(dq).max() <= tolerance_m:
+            break
+    else:
+        raise RuntimeError("the vehicle's static equilibrium on the track did not converge")
+    force, stiffness = vehicle.contact_forces_N(q, rail_heights_m)
+    v = np.zeros(COORDINATES)
+    if rail_velocities_m_per_s is not None:
+        v = np.linalg.solve(k + (b.T * stiffness) @ b, b.T @ (stiffness * rail_velocities_m_per_s))
+    return VehicleState(float(time_s), q, v, -(vehicle.damping_Ns_per_m @ v) / vehicle.mass_kg,
+                        b.T @ (force - vehicle.static_wheel_load_N))
+
+
 def step(vehicle: Vehicle, scheme: GeneralizedAlpha, state: VehicleState, rail_heights_m: np.ndarray,
          tolerance_m: float = 1e-13, max_iterations: int = 30) -> VehicleState:
     """Advance by ``scheme.h`` with each wheel's rail height (8,) at the end of the step (Newton on the contacts)."""
@@ -171,17 +211,31 @@ def step(vehicle: Vehicle, scheme: GeneralizedAlpha, state: VehicleState, rail_h
                        v_pred, np.zeros(COORDINATES), state.contact_load_N)
     c_m, c_c, c_k = scheme.effective_coefficients()
     k_eff = np.diag(c_m * m) + c_c * c + c_k * k
-    b = vehicle.contact_rows
-    q = d_pred.copy()
-    for _ in range(max_iterations):
-        force, stiffness = vehicle.contact_forces_N(q, rail_heights_m)
-        load = b.T @ (force - vehicle.static_wheel_load_N)
-        dq = np.linalg.solve(k_eff + c_k * (b.T * stiffness) @ b, k_eff @ q - known - c_k * load)
+    q, load, iterations = _contact_newton(k_eff, known, c_k, vehicle.contact_rows, d_pred,
+                                          np.asarray(rail_heights_m, float), vehicle.static_deflection_m,
+                                          vehicle.hertz_G_m_per_N23, vehicle.static_wheel_load_N, tolerance_m,
+                                          max_iterations)
+    if iterations < 0:
+        raise RuntimeError(f"vehicle step at t = {state.time_s:.6f} s did not converge")
+    v, a = scheme.correct(q, d_pred, v_pred)
+    return VehicleState(state.time_s + scheme.h, q, v, a, load)
+
+
+@njit(cache=True)
+def _contact_newton(k_eff, known, c_k, rows, q_start, rail_heights_m, static_deflection_m, hertz_G, static_load_N,
+                    tolerance_m, max_iterations):
+    """Newton on K_eff q = known + c_k Bᵀ (P(q) − P₀) (the contact law of ``Vehicle.contact_forces_N``):
+    q, the contact load Bᵀ (P − P₀) at q, and the iterations (−1: no convergence). Compiled: in numpy
+    the ≈ 3 iterations of a step cost ≈ 150 µs of call overhead."""
+    q = q_start.copy()
+    for iteration in range(1, max_iterations + 1):
+        pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
+        force = (pressed / hertz_G) ** 1.5
+        stiffness = 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
+        load = rows.T @ (force - static_load_N)
+        dq = np.linalg.solve(k_eff + c_k * (rows.T * stiffness) @ rows, k_eff @ q - known - c_k * load)
         q = q - dq
         if np.abs(dq).max() <= tolerance_m:
-            break
-    else:
-        raise RuntimeError(f"vehicle step at t = {state.time_s:.6f} s did not converge")
-    force, _ = vehicle.contact_forces_N(q, rail_heights_m)
-    v, a = scheme.correct(q, d_pred, v_pred)
-    return VehicleState(state.time_s + scheme.h, q, v, a, b.T @ (force - vehicle.static_wheel_load_N))
+            pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
+            return q, rows.T @ ((pressed / hertz_G) ** 1.5 - static_load_N), iteration
+    return q, np.zeros_like(q), -1
