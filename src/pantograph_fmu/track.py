@@ -1,6 +1,6 @@
 """Vertical track irregularity of the two rails: harmonics with random phases from a spatial PSD.
 
-The one-sided PSD in the angular wavenumber Ω [rad/m] (shared reference),
+The one-sided PSD in the angular wavenumber Ω [rad/m] (as the published multi-domain model uses it),
 
     S(Ω) = 2π A Ω_c² / ((Ω² + Ω_r²)(Ω² + Ω_c²))      [m² per rad/m],
 
