@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from modelkit.errors import ModelError
-from modelkit.fmustate import state_from_bytes, state_to_bytes
+from fmuruntime.fmustate import state_from_bytes, state_to_bytes
 from pantograph_fmu.multibody.integrator import Stepper, scheme_parameters
 from pantograph_fmu.multibody.pantograph import default_parameters, static_characteristic
 from pantograph_fmu.vehicle_model import INPUTS, PantographVehicleModel

@@ -4,7 +4,7 @@
 ``pantocat.fmubuild`` (``make fmus``) copies this file into the FMU as
 ``resources/pantocat_pantographvehicle_<bundle id>.py``, fills in ``BUNDLE_ID`` and writes
 the bundle loader in; the model packages travel in ``resources/python-bundle`` and are
-imported in isolation (``modelkit.bundle``). Interface and behaviour: ``PantographVehicle.md``
+imported in isolation (``fmuruntime.bundle``). Interface and behaviour: ``PantographVehicle.md``
 in this folder.
 
 Keep module-level code free of file access: pythonfmu's native side executes this
