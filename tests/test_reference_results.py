@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import pytest
 
-from reference.cases import CASES, differences, load_reference, statistics_by_speed
+from reference.cases import (CASES, HISTORY_FILE, cosim_history, differences, history_differences, load_reference,
+                             statistics_by_speed)
 
 pytestmark = pytest.mark.reference
 
@@ -48,3 +49,15 @@ def test_a_moved_statistic_is_reported():
         ("250", "std_N", 28.0, 28.0 * (1 + 2e-9))]
     assert differences(reference, {"250": {"std_N": 28.0 * (1 + 5e-10), "mean_N": 116.0}}) == []
     assert differences(reference, {"250": {"std_N": 28.0}}) == [("250", "mean_N", 116.0, None)]
+
+
+def test_the_cosimulated_history_is_the_reference(project_tree, tmp_path):
+    """0.3 s of the 300 km/h scenario through the FMUs and the master, every step's contact force and
+    head height, against tests/reference/cosim_300kmh_history.csv (the same tolerances)."""
+    import pandas as pd
+
+    reference = pd.read_csv(HISTORY_FILE)
+    moved = history_differences(reference, cosim_history(project_tree / "scenarios", tmp_path / "history"))
+    assert not moved, (f"the co-simulated history moved from {HISTORY_FILE.name} (column, row, reference, now): "
+                       f"{moved[:5]} ({len(moved)} in all); if deliberate, run make accept-reference")
+    assert len(reference) == 301 and reference["Catenary.contact_force_N"].between(20.0, 250.0).all()

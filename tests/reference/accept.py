@@ -16,8 +16,11 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pantocat.cli import main  # noqa: E402
-from reference.cases import (ABSOLUTE_TOLERANCE, CASES, REFERENCE_FILE, RELATIVE_TOLERANCE,  # noqa: E402
-                             differences, statistics_by_speed, validate_argv)
+from reference.cases import (ABSOLUTE_TOLERANCE, CASES, HISTORY_FILE, REFERENCE_FILE,  # noqa: E402
+                             RELATIVE_TOLERANCE, cosim_history, differences, history_differences,
+                             statistics_by_speed, validate_argv)
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def run_case(case: str) -> dict:
@@ -46,6 +49,16 @@ def main_accept() -> int:
     }
     REFERENCE_FILE.write_text(json.dumps(reference, indent=2) + "\n", encoding="utf-8")
     print(f"{moved} statistic(s) moved beyond the tolerance; wrote {REFERENCE_FILE} (review: git diff tests/reference)")
+    with tempfile.TemporaryDirectory() as scratch:
+        history = cosim_history(SCENARIOS, Path(scratch) / "history")
+    if HISTORY_FILE.exists():
+        import pandas as pd
+
+        changed = history_differences(pd.read_csv(HISTORY_FILE), history)
+        worst = max((abs(b - a) for _, _, a, b in changed), default=0.0)
+        print(f"{len(changed)} value(s) of the co-simulated history moved beyond the tolerance (largest {worst:.3e})")
+    history.to_csv(HISTORY_FILE, index=False, float_format="%.17g")
+    print(f"wrote {HISTORY_FILE}")
     return 0
 
 

@@ -9,6 +9,12 @@ import json
 from pathlib import Path
 
 REFERENCE_FILE = Path(__file__).with_name("en50318.json")
+# A short co-simulated history: the first 0.3 s of the 300 km/h scenario through the FMUs and the
+# master, the contact force and the head height at every step (to the same tolerances).
+HISTORY_FILE = Path(__file__).with_name("cosim_300kmh_history.csv")
+HISTORY_SCENARIO = "en50318_300kmh.ssd"
+HISTORY_STOP_S = 0.3
+HISTORY_COLUMNS = ["time", "Catenary.contact_force_N", "Pantograph.head_height_m"]
 
 # Relative, with an absolute floor for quantities that are 0 (contact loss): far above the
 # round-off a rebuild could bring, far below any change of the physics (README, "Testing").
@@ -47,4 +53,26 @@ def differences(reference: dict[str, dict[str, float]], current: dict[str, dict[
             a, b = ref.get(key), now.get(key)
             if a is None or b is None or abs(a - b) > ABSOLUTE_TOLERANCE + RELATIVE_TOLERANCE * abs(a):
                 out.append((speed, key, a, b))
+    return out
+
+
+def cosim_history(scenarios: Path, out_dir: Path):
+    """The history the file pins, run now: ``scenarios/en50318_300kmh.ssd`` for HISTORY_STOP_S."""
+    import pandas as pd
+
+    from pantocat.cosim import run_scenario
+
+    run_scenario(scenarios / HISTORY_SCENARIO, out_dir, stop_time=HISTORY_STOP_S, progress=False)
+    return pd.read_csv(out_dir / "results.csv")[HISTORY_COLUMNS]
+
+
+def history_differences(reference, current) -> list[tuple[str, int, float, float]]:
+    """(column, row, reference, current) for every value beyond the tolerance, and a length mismatch."""
+    if len(reference) != len(current):
+        return [("rows", -1, float(len(reference)), float(len(current)))]
+    out = []
+    for column in HISTORY_COLUMNS:
+        for row, (a, b) in enumerate(zip(reference[column], current[column])):
+            if abs(a - b) > ABSOLUTE_TOLERANCE + RELATIVE_TOLERANCE * abs(a):
+                out.append((column, row, float(a), float(b)))
     return out
