@@ -26,10 +26,12 @@ VARIED = {"steady_arm.mass_kg": 2.0, "steady_arm.length_m": 1.5, "steady_arm.inc
           "droppers.mass_kg": 0.2}
 
 
-@pytest.fixture(scope="module", params=["reference", "varied"])
+@pytest.fixture(params=["reference", "varied"])
 def full(request):
-    """10 spans, the EN 50318 reference catenary or VARIED: parameters, structure, static shape."""
-    p = default_parameters().with_overrides({} if request.param == "reference" else VARIED)
+    """The EN 50318 reference catenary, or VARIED, on 6 spans (three interior supports):
+    parameters, structure, static shape. Built per test, not per module, so that `make mutants`
+    (which maps each function to the tests that run it) credits every test that uses it."""
+    p = default_parameters().with_overrides({"geometry.n_spans": 6, **({} if request.param == "reference" else VARIED)})
     s = build_structure(p)
     return p, s, shape_from_parameters(s, p)
 
@@ -186,6 +188,21 @@ def test_steady_arm_inertia_is_that_of_a_bar_about_its_hinge(full):
     assert across == pytest.approx(p["steady_arm.mass_kg"] / 3.0, rel=1e-9)
     assert np.arctan2(abs(vectors[0, 1]), abs(vectors[1, 1])) == pytest.approx(
         abs(p["steady_arm.inclination_rad"]), rel=1e-6)
+
+
+def test_an_arm_offset_pushes_across_the_arm(full):
+    """The force of a unit offset of an arm's force-free position is P/L along t, the unit vector
+    across the arm (axis sloping down by β from the hinge, on the side away from the stagger):
+    t = (−side·sin β, cos β) in (lateral, vertical)."""
+    p, s, _ = full
+    lay = s.layout
+    beta = p["steady_arm.inclination_rad"]
+    pattern = s.arm_pattern().toarray()
+    for j, node in enumerate(lay.support_nodes):
+        across = np.array([-lay.support_side[j] * np.sin(beta), np.cos(beta)])
+        column = pattern[[lay.dof(node, CONTACT_V), lay.dof(node, CONTACT_W)], j]
+        assert column == pytest.approx(s.arm_stiffness[j] * across, rel=1e-12, abs=1e-12)
+        assert np.count_nonzero(pattern[:, j]) == 2
 
 
 def test_steady_arm_length_sets_its_stiffness_and_an_end_support_pulls_half(full):

@@ -15,8 +15,9 @@ from modelkit.integrators import GeneralizedAlpha
 from pantograph_fmu.parameters import default_parameters as pantograph_defaults
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def catenary():
+    """Four spans, built per test (so that `make mutants` credits each test that uses it)."""
     return catenary_fmu.build(catenary_defaults().with_overrides({"geometry.n_spans": 4}))
 
 
