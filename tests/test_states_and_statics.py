@@ -138,12 +138,16 @@ def test_dropper_tension_is_the_static_weight_share_at_rest_and_zero_when_slack(
 
 def test_a_step_advances_time_and_records_where_and_how_hard_it_pressed(catenary):
     state = catenary.state_at_rest()
-    x = 150.3
-    head = catenary.wire_height(catenary.shape.displacement, x) + 0.02
-    new, contact = catenary.step(state, x, head)
+    x = 131.3  # where the stagger is not 0
+    static = catenary.wire_height(catenary.shape.displacement, x)
+    new, contact = catenary.step(state, x, static + 0.02)
     assert new.time == pytest.approx(state.time + catenary.scheme.h, abs=1e-15)
     assert new.contact_position == x and new.contact_force == contact.force_N > 0.0
     assert contact.lateral_position_m == pytest.approx(catenary.lateral_position(new.displacement, x), abs=1e-15)
+    assert abs(contact.lateral_position_m) > 0.05
+    wire = catenary.wire_height(new.displacement, x)
+    assert contact.wire_height_m == pytest.approx(wire, abs=1e-15)
+    assert contact.uplift_m == pytest.approx(wire - static, abs=1e-15) and contact.uplift_m > 0.0
 
 
 def test_an_unsettled_active_set_is_an_error_naming_the_limit_and_the_time():
