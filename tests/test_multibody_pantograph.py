@@ -27,6 +27,27 @@ def held_at(pantograph, heights):
     return out
 
 
+def slow_sweep(pantograph):
+    """The head held by the wire moving 1.65 -> 1.75 -> 1.65 m at 10 mm/s (2 ms steps, friction on):
+    the wire's height and force at every step, and the masks of the raising and lowering passes
+    through 1.66-1.74 m."""
+    held = pantograph.held_system
+    stepper = Stepper(held, SCHEME, friction=True)
+    h, speed, duration = 2e-3, 0.01, 20.0
+    t = np.arange(1, int(round(duration / h)) + 1) * h
+    target = 1.65 + speed * np.minimum(t, duration - t)
+    (q0, _), = held_at(pantograph, [1.65])
+    state = stepper.initial_state(q0, np.zeros(held.coordinate_count), pantograph.inputs(0.0),
+                                  driver_acceleration=np.zeros(1))
+    force = np.empty_like(t)
+    for i, z in enumerate(target):
+        state = stepper.step(state, h, pantograph.inputs(0.0), np.array([z]))
+        force[i] = state.multipliers_N[-1]
+    window = np.abs(target - 1.7) < 0.04
+    raising, lowering = window & (t < duration / 2), window & (t > duration / 2)
+    return target, force, raising, lowering
+
+
 def test_drive_torque_gives_the_static_contact_force_at_the_nominal_height(pantograph):
     p = pantograph.parameters
     (q, lam), = held_at(pantograph, [p["drive.nominal_working_height_m"]])
@@ -68,20 +89,7 @@ def test_slow_raising_and_lowering_shows_the_predicted_hysteresis(pantograph):
     a few newtons, barely damped: C = 0.5 N·s/m); averages over 1.66-1.74 m span
     many periods.
     """
-    held = pantograph.held_system
-    stepper = Stepper(held, SCHEME, friction=True)
-    h, speed, duration = 2e-3, 0.01, 20.0
-    t = np.arange(1, int(round(duration / h)) + 1) * h
-    target = 1.65 + speed * np.minimum(t, duration - t)
-    (q0, _), = held_at(pantograph, [1.65])
-    state = stepper.initial_state(q0, np.zeros(held.coordinate_count), pantograph.inputs(0.0),
-                                  driver_acceleration=np.zeros(1))
-    force = np.empty_like(t)
-    for i, z in enumerate(target):
-        state = stepper.step(state, h, pantograph.inputs(0.0), np.array([z]))
-        force[i] = state.multipliers_N[-1]
-    window = np.abs(target - 1.7) < 0.04
-    raising, lowering = window & (t < duration / 2), window & (t > duration / 2)
+    target, force, raising, lowering = slow_sweep(pantograph)
     grid = np.linspace(1.66, 1.74, 9)
     frictionless, half_width = static_characteristic(pantograph, grid)
     predicted_raising = np.interp(target[raising], grid, frictionless - half_width)
@@ -237,20 +245,7 @@ def test_coulomb_pin_friction_of_the_linkage_follows_its_reactions():
     pantograph = build(p)
     _, half_width = static_characteristic(pantograph, [1.7])
     assert 1.0 < half_width[0] < 20.0
-    held = pantograph.held_system
-    stepper = Stepper(held, SCHEME, friction=True)
-    h, speed, duration = 2e-3, 0.01, 20.0
-    t = np.arange(1, int(round(duration / h)) + 1) * h
-    target = 1.65 + speed * np.minimum(t, duration - t)
-    (q0, _), = held_at(pantograph, [1.65])
-    state = stepper.initial_state(q0, np.zeros(held.coordinate_count), pantograph.inputs(0.0),
-                                  driver_acceleration=np.zeros(1))
-    force = np.empty_like(t)
-    for i, z in enumerate(target):
-        state = stepper.step(state, h, pantograph.inputs(0.0), np.array([z]))
-        force[i] = state.multipliers_N[-1]
-    window = np.abs(target - 1.7) < 0.04
-    raising, lowering = window & (t < duration / 2), window & (t > duration / 2)
+    target, force, raising, lowering = slow_sweep(pantograph)
     width = np.mean(force[lowering]) - np.mean(force[raising])
     grid = np.linspace(1.66, 1.74, 9)
     frictionless, half_widths = static_characteristic(pantograph, grid)
