@@ -1,0 +1,7 @@
+"""The electromagnetic force on the pantograph head (issue 12): Biot–Savart field of the current
+path (contact wire, head, arms) and the Lorentz force on the head, per ampere squared.
+
+``biot_savart`` is the field and force kernel, ``current_paths`` the pantograph–catenary
+current path from ``parameters.toml``, ``table`` the force table and ``model`` the
+``modelkit.model`` protocol class. Plain numpy code; the FMU slave comes later.
+"""
