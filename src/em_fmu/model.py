@@ -1,0 +1,93 @@
+"""The electromagnetic load on the head as a co-simulation component sees it (``modelkit.model``).
+
+Inputs: the working height [m] (contact strip above the base frame's mounting plane), the lateral
+contact position [m] (+y to the left of the direction of travel, from the catenary) and, when
+``current.use_current_input`` is true, the train current [A] (else ``current.rated_current_A``).
+Outputs: the vertical force on the head [N] (up positive) and its rolling moment [N·m]. The
+outputs depend on this step's inputs (direct feedthrough); the state only holds them, so that
+it is a value like every other model's state.
+
+>>> from em_fmu.parameters import default_parameters
+>>> p = default_parameters().with_overrides({"table.working_height_step_m": 0.35, "table.lateral_position_step_m": 0.15})
+>>> model = ElectromagneticModel.from_parameters(p, log=None)
+>>> state = model.initial_state({"working_height_m": 1.7, "lateral_position_m": 0.0, "train_current_A": 0.0}, t=0.0)
+>>> round(model.outputs(state)["head_force_N"], 3)        # 1 kA rated current
+0.135
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+from modelkit.errors import ModelError
+from modelkit.model import finite_input
+
+from .table import ForceTable, TableError, build_table, parameter_fingerprint, read_table
+
+INPUTS = ("working_height_m", "lateral_position_m", "train_current_A")
+OUTPUTS = ("head_force_N", "head_rolling_moment_Nm")
+
+
+class ElectromagneticLoad(NamedTuple):
+    """The load at a time: a value (a named tuple), made anew at every step."""
+    head_force_N: float
+    head_rolling_moment_Nm: float
+    current_A: float
+    time_s: float
+
+
+class ElectromagneticModel:
+    """The force table's interpolation times the train current squared."""
+
+    def __init__(self, table: ForceTable, p, log):
+        self.table, self.p, self.log = table, p, log
+        self.interpolate = table.interpolator()
+
+    @classmethod
+    def from_parameters(cls, p, log, table_file: str | Path | None = None) -> "ElectromagneticModel":
+        """The model on the table in ``table_file`` (an FMU's resource), which must have been built from
+        these parameters; without a file the table is built now (a few seconds)."""
+        if table_file is None:
+            return cls(build_table(p), p, log)
+        table = read_table(table_file)
+        if table.fingerprint != parameter_fingerprint(p):
+            raise TableError(f"{table_file}: the force table was built from other parameters (fingerprint "
+                             f"{table.fingerprint or 'missing'}, these parameters give {parameter_fingerprint(p)}): "
+                             f"rebuild it (pantocat em table)")
+        return cls(table, p, log)
+
+    def current_A(self, inputs) -> float:
+        if not self.p["current.use_current_input"]:
+            return self.p["current.rated_current_A"]
+        return finite_input(inputs, "train_current_A")
+
+    def load(self, inputs, t: float) -> ElectromagneticLoad:
+        height, lateral = finite_input(inputs, "working_height_m"), finite_input(inputs, "lateral_position_m")
+        if self.log is not None and self.interpolate.clamped(height, lateral)[2]:
+            h, y = self.table.working_heights_m, self.table.lateral_positions_m
+            self.log.warn_once("em_table_range", (
+                f"at t = {t} s the working height {height} m or lateral position {lateral} m is outside the force "
+                f"table ({h[0]}-{h[-1]} m, {y[0]}-{y[-1]} m): the nearest edge value is used"))
+        force, moment = self.interpolate(height, lateral)
+        current = self.current_A(inputs)
+        return ElectromagneticLoad(force * current ** 2, moment * current ** 2, current, t)
+
+    # -- the protocol ---------------------------------------------------------------------------------
+    def initial_state(self, inputs, t: float) -> ElectromagneticLoad:
+        return self.load(inputs, t)
+
+    def step(self, state: ElectromagneticLoad, inputs, t: float, h: float) -> ElectromagneticLoad:
+        """The load at the end of the step, from the inputs there (no memory: direct feedthrough)."""
+        return self.load(inputs, t + h)
+
+    def outputs(self, state: ElectromagneticLoad) -> dict:
+        return {"head_force_N": float(state.head_force_N), "head_rolling_moment_Nm": float(state.head_rolling_moment_Nm)}
+
+    def describe(self, state: ElectromagneticLoad) -> str:
+        return (f"electromagnetic load at {state.current_A:.1f} A: {state.head_force_N:.4f} N up on the head, "
+                f"rolling moment {state.head_rolling_moment_Nm:.4f} N m")
+
+    def state_from_fields(self, fields) -> ElectromagneticLoad:
+        if len(fields) != len(ElectromagneticLoad._fields):
+            raise ModelError(f"an electromagnetic state has {len(ElectromagneticLoad._fields)} fields, got {len(fields)}")
+        return ElectromagneticLoad(*(float(f) for f in fields))

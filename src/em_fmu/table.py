@@ -1,0 +1,167 @@
+"""The electromagnetic force table: the head's vertical force and rolling moment per ampere squared
+over working height and lateral contact position, as a CSV file with units and provenance, and its
+smooth interpolation.
+
+The file has ``#`` header lines (what it is, units, the parameter values it was built from and
+their fingerprint), a column line, then one row per grid point, heights outer, lateral positions
+inner. The interpolation is a bicubic interpolating spline (``scipy.interpolate.RectBivariateSpline``,
+``s = 0``): it passes through every grid value and is twice continuously differentiable, so that the
+force's slopes seen by the pantograph's integrator have no kinks (linear interpolation would), and
+on the default grid it is within 1e-3 relative of the direct model between the nodes (5e-4 at
+y = 0.41 m near the strip's supports, below 1e-4 in the middle; tests/test_em_table.py).
+
+>>> from em_fmu.parameters import default_parameters
+>>> p = default_parameters().with_overrides({"table.working_height_step_m": 0.7, "table.lateral_position_step_m": 0.45})
+>>> table = build_table(p)
+>>> table.force_N_per_A2.shape, bool(table.force_N_per_A2[0, 1] > 0)
+((3, 3), True)
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import RectBivariateSpline
+
+from modelkit.errors import ModelError
+
+from .current_paths import CurrentPath
+
+COLUMNS = ("working_height_m", "lateral_position_m", "vertical_force_N_per_A2", "rolling_moment_Nm_per_A2")
+TITLE = "# em_fmu force table: electromagnetic load on the pantograph head per ampere squared of train current"
+
+
+class TableError(ModelError, ValueError):
+    """A force table that cannot be used; the message names the file and the row."""
+
+
+def parameter_fingerprint(p) -> str:
+    """A short hash of the parameter values a table was built from (to refuse a stale table).
+
+    >>> from em_fmu.parameters import default_parameters
+    >>> p = default_parameters()
+    >>> parameter_fingerprint(p) == parameter_fingerprint(p.copy()), len(parameter_fingerprint(p))
+    (True, 16)
+    """
+    return hashlib.sha256(json.dumps(p.as_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _axis(lowest: float, highest: float, step: float) -> np.ndarray:
+    count = int(round((highest - lowest) / step)) + 1
+    return np.linspace(lowest, highest, max(count, 2))
+
+
+@dataclass(frozen=True)
+class ForceTable:
+    """The grid (heights (H,), lateral positions (L,)) and the loads per A² on it, (H, L)."""
+    working_heights_m: np.ndarray
+    lateral_positions_m: np.ndarray
+    force_N_per_A2: np.ndarray
+    moment_Nm_per_A2: np.ndarray
+    fingerprint: str = ""
+
+    def interpolator(self) -> "TableInterpolator":
+        return TableInterpolator(self)
+
+
+def build_table(p, multibody=None, catenary=None) -> ForceTable:
+    """The table over the grid of ``p["table.*"]`` from the current path's model (CLI: ``pantocat em table``)."""
+    path = CurrentPath.from_parameters(p, multibody, catenary)
+    heights = _axis(p["table.lowest_working_height_m"], p["table.highest_working_height_m"], p["table.working_height_step_m"])
+    widest = p["table.largest_lateral_position_m"]
+    lateral = _axis(-widest, widest, p["table.lateral_position_step_m"])
+    loads = np.array([[path.head_load_per_A2(h, y) for y in lateral] for h in heights])
+    return ForceTable(heights, lateral, loads[..., 0], loads[..., 1], parameter_fingerprint(p))
+
+
+def write_table(table: ForceTable, file, p) -> None:
+    """Write ``table`` as CSV with its units and provenance (the parameter values it was built from)."""
+    lines = [TITLE,
+             "# units: working height above the base frame's mounting plane [m]; lateral contact position, +y to the "
+             "left of the direction of travel [m]; vertical force on the head, up positive [N/A^2]; rolling moment "
+             "about the head's longitudinal axis, lifting the +y side positive [N m/A^2]. Multiply by I^2.",
+             "# built by em_fmu.table.build_table from em_fmu/parameters.toml (the arms' geometry from "
+             "pantograph_fmu/multibody_parameters.toml, the stagger from catenary_fmu/parameters.toml)",
+             f"# parameter fingerprint: {table.fingerprint}"]
+    lines += [f"# parameter {name} = {json.dumps(value)}" for name, value in sorted(p.as_dict().items())]
+    lines.append(",".join(COLUMNS))
+    for i, height in enumerate(table.working_heights_m):
+        for j, lateral in enumerate(table.lateral_positions_m):
+            lines.append(",".join(repr(float(v)) for v in (height, lateral, table.force_N_per_A2[i, j], table.moment_Nm_per_A2[i, j])))
+    Path(file).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def read_table(file) -> ForceTable:
+    """Read a table written by :func:`write_table`, refusing anything malformed with the file and row."""
+    file = Path(file)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as err:
+        raise TableError(f"{file}: cannot read the force table ({err.strerror})") from None
+    lines = text.splitlines()
+    if not lines or lines[0] != TITLE:
+        raise TableError(f"{file}, row 1: not an em_fmu force table (the first line must be '{TITLE}')")
+    fingerprint, rows, header_seen = "", [], False
+    for number, line in enumerate(lines, start=1):
+        if line.startswith("#"):
+            if line.startswith("# parameter fingerprint:"):
+                fingerprint = line.split(":", 1)[1].strip()
+            continue
+        if not header_seen:
+            if tuple(c.strip() for c in line.split(",")) != COLUMNS:
+                raise TableError(f"{file}, row {number}: expected the columns {','.join(COLUMNS)}, got '{line}'")
+            header_seen = True
+            continue
+        fields = line.split(",")
+        if len(fields) != len(COLUMNS):
+            raise TableError(f"{file}, row {number}: {len(fields)} fields, expected {len(COLUMNS)}: '{line}'")
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            raise TableError(f"{file}, row {number}: not a number in '{line}'") from None
+        if not all(math.isfinite(v) for v in values):
+            raise TableError(f"{file}, row {number}: not a finite number in '{line}'")
+        rows.append((number, values))
+    if not rows:
+        raise TableError(f"{file}: the force table has no rows")
+    data = np.array([values for _, values in rows])
+    heights, lateral = np.unique(data[:, 0]), np.unique(data[:, 1])
+    if len(heights) < 4 or len(lateral) < 4:
+        raise TableError(f"{file}: a bicubic table needs at least 4 working heights and 4 lateral positions "
+                         f"(got {len(heights)} x {len(lateral)})")
+    for k, (number, values) in enumerate(rows):        # heights outer, lateral positions inner, a full grid
+        expected = (heights[k // len(lateral)], lateral[k % len(lateral)]) if k < heights.size * lateral.size else None
+        if expected is None or (values[0], values[1]) != expected:
+            raise TableError(f"{file}, row {number}: expected the grid point (working height, lateral position) = "
+                             f"{expected}, got ({values[0]}, {values[1]}): the rows must be a full grid, heights "
+                             f"outer and lateral positions inner, both increasing")
+    if len(rows) != heights.size * lateral.size:
+        raise TableError(f"{file}: {len(rows)} rows, a full grid of {heights.size} x {lateral.size} needs "
+                         f"{heights.size * lateral.size}")
+    shape = (heights.size, lateral.size)
+    return ForceTable(heights, lateral, data[:, 2].reshape(shape), data[:, 3].reshape(shape), fingerprint)
+
+
+class TableInterpolator:
+    """Bicubic interpolating splines of force and moment; outside the grid the nearest edge value
+    (``clamped`` says whether a point was outside, for the model's warning)."""
+
+    def __init__(self, table: ForceTable):
+        self.table = table
+        h, y = table.working_heights_m, table.lateral_positions_m
+        self._force = RectBivariateSpline(h, y, table.force_N_per_A2, kx=3, ky=3, s=0)
+        self._moment = RectBivariateSpline(h, y, table.moment_Nm_per_A2, kx=3, ky=3, s=0)
+
+    def clamped(self, working_height_m: float, lateral_position_m: float) -> tuple[float, float, bool]:
+        h, y = self.table.working_heights_m, self.table.lateral_positions_m
+        hc, yc = min(max(working_height_m, h[0]), h[-1]), min(max(lateral_position_m, y[0]), y[-1])
+        return hc, yc, (hc, yc) != (working_height_m, lateral_position_m)
+
+    def __call__(self, working_height_m: float, lateral_position_m: float) -> tuple[float, float]:
+        """(vertical force [N/A²], rolling moment [N·m/A²]) at a point, clamped to the grid."""
+        hc, yc, _ = self.clamped(working_height_m, lateral_position_m)
+        return float(self._force(hc, yc)[0, 0]), float(self._moment(hc, yc)[0, 0])
