@@ -40,7 +40,7 @@ def test_current_divider():
 def test_no_rolling_moment_for_a_central_contact_on_a_straight_wire():
     """Mirror symmetry y → −y (wire along the track): the moment vanishes, the force does not."""
     straight = CurrentPath(default_parameters(), _path_with().multibody, stagger_slope=0.0)
-    force, moment = straight.head_load_per_A2(1.7, 0.0)
+    force, moment, _ = straight.head_load_per_A2(1.7, 0.0)
     assert force > 0
     assert abs(moment) < 1e-9 * force * 0.55
 
@@ -49,18 +49,19 @@ def test_mirror_symmetry_with_the_stagger_slope(path):
     """The slope breaks the mirror; mirrored with it (y → −y and slope → −slope) the force is the same
     and the moment changes sign."""
     mirrored = CurrentPath(path.em, path.multibody, -path.stagger_slope)
-    force, moment = path.head_load_per_A2(1.7, 0.17)
-    force_m, moment_m = mirrored.head_load_per_A2(1.7, -0.17)
+    force, moment, frame = path.head_load_per_A2(1.7, 0.17)
+    force_m, moment_m, frame_m = mirrored.head_load_per_A2(1.7, -0.17)
     assert force_m == pytest.approx(force, rel=1e-9)
     assert moment_m == pytest.approx(-moment, rel=1e-9)
+    assert frame_m == pytest.approx(frame, rel=1e-6)
 
 
 @pytest.mark.parametrize("lateral_m", [0.05, 0.2, 0.4])
 def test_rolling_moment_flips_with_the_lateral_position(path, lateral_m):
     """A contact to the left (+y) sends more current through the left half: that loop pushes harder
     and lifts the left side (positive moment about +x); to the right the opposite."""
-    _, left = path.head_load_per_A2(1.7, lateral_m)
-    _, right = path.head_load_per_A2(1.7, -lateral_m)
+    left = path.head_load_per_A2(1.7, lateral_m).head_moment_Nm_per_A2
+    right = path.head_load_per_A2(1.7, -lateral_m).head_moment_Nm_per_A2
     assert left > 0 > right
     assert left == pytest.approx(-right, rel=1e-3)   # the slope's asymmetry is small
 
@@ -81,3 +82,24 @@ def test_wider_head_loops_push_harder(path):
     assert _path_with(**{"head.support_half_span_m": 0.7}).head_load_per_A2(1.7, 0.0)[0] > path.head_load_per_A2(1.7, 0.0)[0]
     with pytest.raises(ValueError, match="support_half_span_m"):
         path.segments(1.7, 0.6)
+
+
+def test_frame_load_follows_the_feeding_direction():
+    """The wire's current acts on the arms linearly in the share fed from behind (superposition), and
+    fed from behind the wire's current runs forward like the upper arm's, which is nearer the wire
+    than the lower arm (whose current runs back): parallel currents attract, the frame is pulled up."""
+    frame = {f: _path_with(**{"current.fraction_from_behind": f}).frame_force(1.7, 0.1) for f in (0.0, 0.5, 1.0)}
+    assert frame[0.0] + frame[1.0] == pytest.approx(2 * frame[0.5], rel=1e-9, abs=1e-12 * abs(frame[1.0]))
+    assert frame[1.0] > frame[0.0]
+
+
+def test_frame_rates_are_those_of_a_rigid_linkage(path):
+    """The head support (shunts, crossbar) follows the head pivot up by about the working height's
+    change (the head stays level); the lower-arm pivot and the roof do not move."""
+    h, step = 1.7, 1e-5
+    up, down = path.segments(h + step, 0.1), path.segments(h - step, 0.1)
+    rate = (up.ends_m - down.ends_m) / (2 * step)
+    last = len(rate) - 1                       # the link from the lower-arm pivot down to the roof
+    np.testing.assert_allclose(rate[last], 0.0, atol=1e-9)
+    crossbar = [k for k in range(last) if up.body[k] == "frame" and up.ends_m[k][1] == 0.0][0]
+    assert rate[crossbar][2] == pytest.approx(1.0, abs=0.01)

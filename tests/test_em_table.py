@@ -42,11 +42,11 @@ OFF_GRID = [(1.05, 0.12), (1.73, -0.33), (2.27, 0.41), (1.5, 0.025), (1.96, -0.1
 
 @pytest.mark.parametrize("height_m, lateral_m", OFF_GRID)
 def test_interpolation_against_the_direct_model_between_the_nodes(table, params, height_m, lateral_m):
-    force, moment = table.interpolator()(height_m, lateral_m)
-    direct_force, direct_moment = CurrentPath.from_parameters(params).head_load_per_A2(height_m, lateral_m)
-    largest_moment = np.abs(table.moment_Nm_per_A2).max()
+    force, moment, frame = table.interpolator()(height_m, lateral_m)
+    direct_force, direct_moment, direct_frame = CurrentPath.from_parameters(params).head_load_per_A2(height_m, lateral_m)
     assert force == pytest.approx(direct_force, rel=1e-3)
-    assert abs(moment - direct_moment) < 1e-3 * largest_moment
+    assert abs(moment - direct_moment) < 1e-3 * np.abs(table.moment_Nm_per_A2).max()
+    assert abs(frame - direct_frame) < 2e-3 * np.abs(table.frame_force_N_per_A2).max()  # steep at low heights
 
 
 def _corrupt(table_file, tmp_path, row, replacement):
@@ -62,10 +62,10 @@ def _corrupt(table_file, tmp_path, row, replacement):
 
 
 @pytest.mark.parametrize("replacement, message", [
-    ("1.0,-0.45,abc,0.0", "not a number"),
-    ("1.0,-0.45,1e-7", "3 fields"),
-    ("1.0,-0.45,nan,0.0", "not a finite number"),
-    ("1.0,-0.40,1e-7,0.0", "expected the grid point"),
+    ("1.0,-0.45,abc,0.0,0.0", "not a number"),
+    ("1.0,-0.45,1e-7,0.0", "4 fields"),
+    ("1.0,-0.45,nan,0.0,0.0", "not a finite number"),
+    ("1.0,-0.40,1e-7,0.0,0.0", "expected the grid point"),
     (None, "expected the grid point"),
 ])
 def test_a_malformed_table_is_refused_naming_file_and_row(table_file, tmp_path, replacement, message):
@@ -109,6 +109,7 @@ def test_model_scales_the_table_with_the_current_squared(params, table_file):
     tripled = model.step(state, {**inputs, "train_current_A": 3000.0}, t=0.0, h=1e-3)
     assert tripled.head_force_N == pytest.approx(9 * state.head_force_N, rel=1e-14)
     assert tripled.head_rolling_moment_Nm == pytest.approx(9 * state.head_rolling_moment_Nm, rel=1e-14)
+    assert tripled.frame_force_N == pytest.approx(9 * state.frame_force_N, rel=1e-14)
     assert state.head_force_N > 0 and state.head_rolling_moment_Nm > 0
     with pytest.raises(ModelError, match="train_current_A = nan"):
         model.step(state, {**inputs, "train_current_A": float("nan")}, t=0.0, h=1e-3)
@@ -125,6 +126,6 @@ def test_model_protocol_state_is_a_value_with_direct_feedthrough(params, table_f
     assert state.head_rolling_moment_Nm < 0 and moved.time_s == 1e-3
     assert model.state_from_fields(list(moved)) == moved
     assert model.outputs(model.step(state, inputs, 0.0, 1e-3)) == model.outputs(state)
-    assert list(model.outputs(state)) == ["head_force_N", "head_rolling_moment_Nm"]
+    assert list(model.outputs(state)) == ["head_force_N", "head_rolling_moment_Nm", "frame_force_N"]
     model.step(state, {**inputs, "working_height_m": 2.9}, t=0.0, h=1e-3)
     assert "outside the force table" in log.warnings["em_table_range"]

@@ -16,13 +16,14 @@ functions here take I = 1 A and return N/A² and N·m/A².
 
 >>> from em_fmu.parameters import default_parameters
 >>> path = CurrentPath.from_parameters(default_parameters())
->>> force, moment = path.head_load_per_A2(working_height_m=1.7, lateral_position_m=0.0)
+>>> force, moment, frame = path.head_load_per_A2(working_height_m=1.7, lateral_position_m=0.0)
 >>> force > 0, abs(moment) < 1e-3 * abs(force)   # pushed up; nearly no roll at a central contact
 (True, True)
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,14 +34,32 @@ from pantograph_fmu.multibody.pantograph import default_parameters as multibody_
 from .biot_savart import flux_density_T, piece_forces_N
 
 
+BODIES = ("wire", "contact", "head", "frame")
+
+
 @dataclass(frozen=True)
 class Segments:
     """Straight current segments: starts and ends (S, 3) [m], currents (S,) [A] from start to end, and
-    whether each belongs to the head (the body whose load is summed)."""
+    the body each belongs to (``BODIES``): the contact wire, the contact (wire to strip), the head
+    (strips and their carriers, on the head's springs) or the frame (shunts, head support, arms, the
+    link down to the roof: everything below the head's springs)."""
     starts_m: np.ndarray
     ends_m: np.ndarray
     currents_A: np.ndarray
-    on_head: np.ndarray
+    body: np.ndarray
+
+    @property
+    def on_head(self) -> np.ndarray:
+        return self.body == "head"
+
+
+class PantographLoad(NamedTuple):
+    """The electromagnetic load per A² of train current: on the head (vertical force, up positive, and
+    rolling moment about +x, lifting the +y side), and on the frame as the vertical force at the head
+    support that does the same virtual work as the forces on the shunts, head support and arms."""
+    head_force_N_per_A2: float
+    head_moment_Nm_per_A2: float
+    frame_force_N_per_A2: float
 
 
 def half_shares(lateral_position_m, support_half_span_m, strip_resistance_ohm_per_m, support_resistance_ohm):
@@ -64,6 +83,8 @@ class CurrentPath:
     em: object
     multibody: object
     stagger_slope: float           # dy/dx of the contact wire, signed
+    # the linkage's points by working height: solving the linkage dominates the cost otherwise
+    _arm_points: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def from_parameters(cls, em, multibody=None, catenary=None) -> "CurrentPath":
@@ -75,9 +96,11 @@ class CurrentPath:
 
     def arm_points_m(self, working_height_m: float) -> dict:
         """Head pivot E, knee B, lower-arm pivot A and the contact point (x, z) at a working height."""
-        c = configuration(self.multibody, lower_arm_angle_for_height(self.multibody, working_height_m))["points"]
-        return {name: c[key] for name, key in
-                (("E", "head_pivot"), ("B", "knee"), ("A", "lower_arm_pivot"), ("contact", "contact"))}
+        if working_height_m not in self._arm_points:
+            c = configuration(self.multibody, lower_arm_angle_for_height(self.multibody, working_height_m))["points"]
+            self._arm_points[working_height_m] = {name: c[key] for name, key in (
+                ("E", "head_pivot"), ("B", "knee"), ("A", "lower_arm_pivot"), ("contact", "contact"))}
+        return self._arm_points[working_height_m]
 
     def segments(self, working_height_m: float, lateral_position_m: float, current_A: float = 1.0) -> Segments:
         """The whole path at a working height and lateral contact position (at the head's centre line)."""
@@ -94,10 +117,10 @@ class CurrentPath:
         n_strips = p["head.strip_count"]
         strip_x = x_contact + (np.arange(n_strips) - (n_strips - 1) / 2) * p["head.strip_spacing_m"]
         strip_current = current_A / n_strips
-        starts, ends, currents, on_head = [], [], [], []
+        starts, ends, currents, body = [], [], [], []
 
-        def add(start, end, current, head=False):
-            starts.append(start), ends.append(end), currents.append(current), on_head.append(head)
+        def add(start, end, current, on="frame"):
+            starts.append(start), ends.append(end), currents.append(current), body.append(on)
 
         # the contact wire: one straight line at the stagger's slope through the contact point
         direction = np.array([1.0, self.stagger_slope, 0.0]) / np.hypot(1.0, self.stagger_slope)
@@ -105,20 +128,20 @@ class CurrentPath:
         behind = crossings[0] - p["contact_wire.piece_length_m"] * direction
         ahead = crossings[-1] + p["contact_wire.piece_length_m"] * direction
         flowing_forward = p["current.fraction_from_behind"] * current_A
-        add(behind, crossings[0], flowing_forward)
+        add(behind, crossings[0], flowing_forward, on="wire")
         for k, crossing in enumerate(crossings):
             flowing_forward -= strip_current                   # each strip takes its share here
-            add(crossing, crossings[k + 1] if k + 1 < n_strips else ahead, flowing_forward)
+            add(crossing, crossings[k + 1] if k + 1 < n_strips else ahead, flowing_forward, on="wire")
         support_current = {+1: 0.0, -1: 0.0}
         for crossing in crossings:
             in_strip = np.array([crossing[0], crossing[1], z_strip])
-            add(crossing, in_strip, strip_current)             # through the contact into the strip
+            add(crossing, in_strip, strip_current, on="contact")  # through the contact into the strip
             shares = half_shares(crossing[1], half_span, p["head.strip_resistance_ohm_per_m"], p["head.support_resistance_ohm"])
             for side, share in zip((+1, -1), shares):
                 strip_end = np.array([crossing[0], side * half_span, z_strip])
-                add(in_strip, strip_end, share * strip_current, head=True)
+                add(in_strip, strip_end, share * strip_current, on="head")
                 # along the carrier's end to the suspension box above the pivot
-                add(strip_end, np.array([x_pivot, side * half_span, z_strip]), share * strip_current, head=True)
+                add(strip_end, np.array([x_pivot, side * half_span, z_strip]), share * strip_current, on="head")
                 support_current[side] += share * strip_current
         for side, current in support_current.items():
             box_top, box_bottom = np.array([x_pivot, side * half_span, z_strip]), np.array([x_pivot, side * half_span, z_pivot])
@@ -127,30 +150,53 @@ class CurrentPath:
         chain = [(x_pivot, z_pivot), tuple(arm["B"]), tuple(arm["A"]), (arm["A"][0], 0.0)]  # arms down to the roof
         for (xa, za), (xb, zb) in zip(chain, chain[1:]):
             add(np.array([xa, 0.0, za]), np.array([xb, 0.0, zb]), current_A)
-        return Segments(np.array(starts), np.array(ends), np.array(currents), np.array(on_head))
+        return Segments(np.array(starts), np.array(ends), np.array(currents), np.array(body))
+
+    def _pieces(self, length_m: float) -> int:
+        return max(self.em["numerics.minimum_pieces"], int(np.ceil(length_m / self.em["numerics.piece_length_m"])))
+
+    def forces_on(self, segments: Segments, selected) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The Lorentz force [N] on each piece (N, 3) of the ``selected`` segments in the field of the whole
+        path, the pieces' midpoints (N, 3) and their fractions along their segment (N,) with the segment's
+        index (N,) (for the virtual work)."""
+        radius = self.em["numerics.conductor_radius_m"]
+        field = lambda points: flux_density_T(segments.starts_m, segments.ends_m, segments.currents_A, points, radius)
+        midpoints, forces, fractions, index = [], [], [], []
+        for k in np.flatnonzero(selected):
+            pieces = self._pieces(np.linalg.norm(segments.ends_m[k] - segments.starts_m[k]))
+            mid, force = piece_forces_N(segments.starts_m[k:k + 1], segments.ends_m[k:k + 1],
+                                        segments.currents_A[k:k + 1], pieces, field)
+            midpoints.append(mid), forces.append(force)
+            fractions.append((np.arange(pieces) + 0.5) / pieces), index.append(np.full(pieces, k))
+        return np.concatenate(forces), np.concatenate(midpoints), np.concatenate(fractions), np.concatenate(index)
 
     def head_force_and_moment(self, segments: Segments, head_centre_m) -> tuple[np.ndarray, np.ndarray]:
         """Total force [N] (3,) on the head's segments in the field of the whole path, and the moment [N·m]
         (3,) about ``head_centre_m``."""
-        radius = self.em["numerics.conductor_radius_m"]
-        field = lambda points: flux_density_T(segments.starts_m, segments.ends_m, segments.currents_A, points, radius)
-        force, moment = np.zeros(3), np.zeros(3)
-        for k in np.flatnonzero(segments.on_head):
-            length = np.linalg.norm(segments.ends_m[k] - segments.starts_m[k])
-            if length == 0.0:
-                continue
-            pieces = max(self.em["numerics.minimum_pieces"], int(np.ceil(length / self.em["numerics.piece_length_m"])))
-            midpoints, forces = piece_forces_N(segments.starts_m[k:k + 1], segments.ends_m[k:k + 1],
-                                               segments.currents_A[k:k + 1], pieces, field)
-            force += forces.sum(axis=0)
-            moment += np.cross(midpoints - head_centre_m, forces).sum(axis=0)
-        return force, moment
+        forces, midpoints, _, _ = self.forces_on(segments, segments.on_head)
+        return forces.sum(axis=0), np.cross(midpoints - head_centre_m, forces).sum(axis=0)
 
-    def head_load_per_A2(self, working_height_m: float, lateral_position_m: float) -> tuple[float, float]:
-        """Vertical force [N/A²] (up positive) and rolling moment [N·m/A²] (about +x, lifting the +y side)
-        on the head per ampere squared of train current, about the head's centre line at strip height."""
+    def frame_force(self, working_height_m: float, lateral_position_m: float, current_A: float = 1.0,
+                    height_step_m: float = 1e-5) -> float:
+        """The frame's load as a vertical force [N] at the head support: Σ F · ∂r/∂h over the pieces of the
+        shunts, head support and arms, h the working height with the head's springs frozen. A piece's
+        ∂r/∂h interpolates its segment's end points' rates (exact for a rigid straight link); the rates
+        are central differences of the linkage's closed form."""
+        segments = self.segments(working_height_m, lateral_position_m, current_A)
+        on_frame = segments.body == "frame"
+        up = self.segments(working_height_m + height_step_m, lateral_position_m, current_A)
+        down = self.segments(working_height_m - height_step_m, lateral_position_m, current_A)
+        start_rate = (up.starts_m - down.starts_m) / (2 * height_step_m)
+        end_rate = (up.ends_m - down.ends_m) / (2 * height_step_m)
+        forces, _, fractions, index = self.forces_on(segments, on_frame)
+        rates = (1 - fractions)[:, np.newaxis] * start_rate[index] + fractions[:, np.newaxis] * end_rate[index]
+        return float(np.einsum("nk,nk->", forces, rates))
+
+    def head_load_per_A2(self, working_height_m: float, lateral_position_m: float) -> PantographLoad:
+        """The load per ampere squared at a working height and lateral contact position; the head's
+        moment is taken about the head's centre line at the strips' current axis."""
         segments = self.segments(working_height_m, lateral_position_m, current_A=1.0)
         arm = self.arm_points_m(working_height_m)
         centre = np.array([arm["E"][0], 0.0, arm["contact"][1] - self.em["head.strip_current_depth_m"]])
         force, moment = self.head_force_and_moment(segments, centre)
-        return float(force[2]), float(moment[0])
+        return PantographLoad(float(force[2]), float(moment[0]), self.frame_force(working_height_m, lateral_position_m))

@@ -3,7 +3,8 @@
 Inputs: the working height [m] (contact strip above the base frame's mounting plane), the lateral
 contact position [m] (+y to the left of the direction of travel, from the catenary) and, when
 ``current.use_current_input`` is true, the train current [A] (else ``current.rated_current_A``).
-Outputs: the vertical force on the head [N] (up positive) and its rolling moment [N·m]. The
+Outputs: the vertical force on the head [N] (up positive), its rolling moment [N·m] and the load
+on the frame (shunts, head support, arms) as a vertical force at the head support [N]. The
 outputs depend on this step's inputs (direct feedthrough); the state only holds them, so that
 it is a value like every other model's state.
 
@@ -25,13 +26,14 @@ from modelkit.model import finite_input
 from .table import ForceTable, TableError, build_table, parameter_fingerprint, read_table
 
 INPUTS = ("working_height_m", "lateral_position_m", "train_current_A")
-OUTPUTS = ("head_force_N", "head_rolling_moment_Nm")
+OUTPUTS = ("head_force_N", "head_rolling_moment_Nm", "frame_force_N")
 
 
 class ElectromagneticLoad(NamedTuple):
     """The load at a time: a value (a named tuple), made anew at every step."""
     head_force_N: float
     head_rolling_moment_Nm: float
+    frame_force_N: float
     current_A: float
     time_s: float
 
@@ -68,9 +70,9 @@ class ElectromagneticModel:
             self.log.warn_once("em_table_range", (
                 f"at t = {t} s the working height {height} m or lateral position {lateral} m is outside the force "
                 f"table ({h[0]}-{h[-1]} m, {y[0]}-{y[-1]} m): the nearest edge value is used"))
-        force, moment = self.interpolate(height, lateral)
+        per_A2 = self.interpolate(height, lateral)
         current = self.current_A(inputs)
-        return ElectromagneticLoad(force * current ** 2, moment * current ** 2, current, t)
+        return ElectromagneticLoad(*(value * current ** 2 for value in per_A2), current, t)
 
     # -- the protocol ---------------------------------------------------------------------------------
     def initial_state(self, inputs, t: float) -> ElectromagneticLoad:
@@ -81,11 +83,11 @@ class ElectromagneticModel:
         return self.load(inputs, t + h)
 
     def outputs(self, state: ElectromagneticLoad) -> dict:
-        return {"head_force_N": float(state.head_force_N), "head_rolling_moment_Nm": float(state.head_rolling_moment_Nm)}
+        return {name: float(getattr(state, name)) for name in OUTPUTS}
 
     def describe(self, state: ElectromagneticLoad) -> str:
         return (f"electromagnetic load at {state.current_A:.1f} A: {state.head_force_N:.4f} N up on the head, "
-                f"rolling moment {state.head_rolling_moment_Nm:.4f} N m")
+                f"rolling moment {state.head_rolling_moment_Nm:.4f} N m; {state.frame_force_N:.4f} N up on the frame")
 
     def state_from_fields(self, fields) -> ElectromagneticLoad:
         if len(fields) != len(ElectromagneticLoad._fields):

@@ -8,7 +8,8 @@ inner. The interpolation is a bicubic interpolating spline (``scipy.interpolate.
 ``s = 0``): it passes through every grid value and is twice continuously differentiable, so that the
 force's slopes seen by the pantograph's integrator have no kinks (linear interpolation would), and
 on the default grid it is within 1e-3 relative of the direct model between the nodes (5e-4 at
-y = 0.41 m near the strip's supports, below 1e-4 in the middle; tests/test_em_table.py).
+y = 0.41 m near the strip's supports, below 1e-4 in the middle; the frame's load, steep at the lowest
+heights, within 1.1e-3 of its largest value; tests/test_em_table.py).
 
 >>> from em_fmu.parameters import default_parameters
 >>> p = default_parameters().with_overrides({"table.working_height_step_m": 0.7, "table.lateral_position_step_m": 0.45})
@@ -29,9 +30,10 @@ from scipy.interpolate import RectBivariateSpline
 
 from modelkit.errors import ModelError
 
-from .current_paths import CurrentPath
+from .current_paths import CurrentPath, PantographLoad
 
-COLUMNS = ("working_height_m", "lateral_position_m", "vertical_force_N_per_A2", "rolling_moment_Nm_per_A2")
+COLUMNS = ("working_height_m", "lateral_position_m", "vertical_force_N_per_A2", "rolling_moment_Nm_per_A2",
+           "frame_force_N_per_A2")
 TITLE = "# em_fmu force table: electromagnetic load on the pantograph head per ampere squared of train current"
 
 
@@ -57,11 +59,13 @@ def _axis(lowest: float, highest: float, step: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ForceTable:
-    """The grid (heights (H,), lateral positions (L,)) and the loads per A² on it, (H, L)."""
+    """The grid (heights (H,), lateral positions (L,)) and the loads per A² on it, (H, L): the head's
+    vertical force and rolling moment, and the frame's load as a vertical force at the head support."""
     working_heights_m: np.ndarray
     lateral_positions_m: np.ndarray
     force_N_per_A2: np.ndarray
     moment_Nm_per_A2: np.ndarray
+    frame_force_N_per_A2: np.ndarray
     fingerprint: str = ""
 
     def interpolator(self) -> "TableInterpolator":
@@ -75,7 +79,7 @@ def build_table(p, multibody=None, catenary=None) -> ForceTable:
     widest = p["table.largest_lateral_position_m"]
     lateral = _axis(-widest, widest, p["table.lateral_position_step_m"])
     loads = np.array([[path.head_load_per_A2(h, y) for y in lateral] for h in heights])
-    return ForceTable(heights, lateral, loads[..., 0], loads[..., 1], parameter_fingerprint(p))
+    return ForceTable(heights, lateral, loads[..., 0], loads[..., 1], loads[..., 2], parameter_fingerprint(p))
 
 
 def write_table(table: ForceTable, file, p) -> None:
@@ -83,7 +87,8 @@ def write_table(table: ForceTable, file, p) -> None:
     lines = [TITLE,
              "# units: working height above the base frame's mounting plane [m]; lateral contact position, +y to the "
              "left of the direction of travel [m]; vertical force on the head, up positive [N/A^2]; rolling moment "
-             "about the head's longitudinal axis, lifting the +y side positive [N m/A^2]. Multiply by I^2.",
+             "about the head's longitudinal axis, lifting the +y side positive [N m/A^2]; the load on the frame (shunts, head "
+             "support, arms) as the vertical force at the head support doing the same virtual work [N/A^2]. Multiply by I^2.",
              "# built by em_fmu.table.build_table from em_fmu/parameters.toml (the arms' geometry from "
              "pantograph_fmu/multibody_parameters.toml, the stagger from catenary_fmu/parameters.toml)",
              f"# parameter fingerprint: {table.fingerprint}"]
@@ -91,7 +96,8 @@ def write_table(table: ForceTable, file, p) -> None:
     lines.append(",".join(COLUMNS))
     for i, height in enumerate(table.working_heights_m):
         for j, lateral in enumerate(table.lateral_positions_m):
-            lines.append(",".join(repr(float(v)) for v in (height, lateral, table.force_N_per_A2[i, j], table.moment_Nm_per_A2[i, j])))
+            values = (height, lateral, table.force_N_per_A2[i, j], table.moment_Nm_per_A2[i, j], table.frame_force_N_per_A2[i, j])
+            lines.append(",".join(repr(float(v)) for v in values))
     Path(file).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
@@ -143,25 +149,25 @@ def read_table(file) -> ForceTable:
         raise TableError(f"{file}: {len(rows)} rows, a full grid of {heights.size} x {lateral.size} needs "
                          f"{heights.size * lateral.size}")
     shape = (heights.size, lateral.size)
-    return ForceTable(heights, lateral, data[:, 2].reshape(shape), data[:, 3].reshape(shape), fingerprint)
+    return ForceTable(heights, lateral, *(data[:, k].reshape(shape) for k in (2, 3, 4)), fingerprint)
 
 
 class TableInterpolator:
-    """Bicubic interpolating splines of force and moment; outside the grid the nearest edge value
+    """Bicubic interpolating splines of the three loads; outside the grid the nearest edge value
     (``clamped`` says whether a point was outside, for the model's warning)."""
 
     def __init__(self, table: ForceTable):
         self.table = table
         h, y = table.working_heights_m, table.lateral_positions_m
-        self._force = RectBivariateSpline(h, y, table.force_N_per_A2, kx=3, ky=3, s=0)
-        self._moment = RectBivariateSpline(h, y, table.moment_Nm_per_A2, kx=3, ky=3, s=0)
+        self._splines = [RectBivariateSpline(h, y, values, kx=3, ky=3, s=0) for values in
+                         (table.force_N_per_A2, table.moment_Nm_per_A2, table.frame_force_N_per_A2)]
 
     def clamped(self, working_height_m: float, lateral_position_m: float) -> tuple[float, float, bool]:
         h, y = self.table.working_heights_m, self.table.lateral_positions_m
         hc, yc = min(max(working_height_m, h[0]), h[-1]), min(max(lateral_position_m, y[0]), y[-1])
         return hc, yc, (hc, yc) != (working_height_m, lateral_position_m)
 
-    def __call__(self, working_height_m: float, lateral_position_m: float) -> tuple[float, float]:
-        """(vertical force [N/A²], rolling moment [N·m/A²]) at a point, clamped to the grid."""
+    def __call__(self, working_height_m: float, lateral_position_m: float) -> PantographLoad:
+        """The loads per A² at a point, clamped to the grid."""
         hc, yc, _ = self.clamped(working_height_m, lateral_position_m)
-        return float(self._force(hc, yc)[0, 0]), float(self._moment(hc, yc)[0, 0])
+        return PantographLoad(*(float(spline(hc, yc)[0, 0]) for spline in self._splines))
