@@ -119,3 +119,9 @@ def test_core_radius_bounds_the_field_on_the_axis():
     rho = np.array([0.0, 0.005, 0.01, 1.0])
     b = flux_density_T([[0, 0, -1e4]], [[0, 0, 1e4]], [1.0], np.column_stack([rho, 0 * rho, 0 * rho]), core_radius_m=0.01)
     np.testing.assert_allclose(b[:, 1], MU0_H_PER_M * rho / (2 * np.pi * (rho ** 2 + 0.01 ** 2)), rtol=1e-7, atol=1e-20)
+
+
+def test_a_point_on_an_end_point_adds_nothing():
+    b = flux_density_T([[0, 0, 0], [0, 0, 0]], [[1.0, 0, 0], [0, 1.0, 0]], [1.0, 1.0], [[1.0, 0, 0]])
+    expected = flux_density_T([[0, 0, 0]], [[0, 1.0, 0]], [1.0], [[1.0, 0, 0]])
+    np.testing.assert_array_equal(b, expected)

@@ -103,3 +103,11 @@ def test_frame_rates_are_those_of_a_rigid_linkage(path):
     np.testing.assert_allclose(rate[last], 0.0, atol=1e-9)
     crossbar = [k for k in range(last) if up.body[k] == "frame" and up.ends_m[k][1] == 0.0][0]
     assert rate[crossbar][2] == pytest.approx(1.0, abs=0.01)
+
+
+def test_degenerate_geometry_gives_finite_loads():
+    """One strip in line with the pivot and no gap between wire and strip axes: zero-length pieces of the
+    path are left out instead of dividing by zero, and a point on a segment's end adds nothing."""
+    load = _path_with(**{"head.strip_count": 1, "contact_wire.wire_axis_above_contact_m": 0.0,
+                         "head.strip_current_depth_m": 0.0}).head_load_per_A2(1.7, 0.1)
+    assert np.all(np.isfinite(load)) and load.head_force_N_per_A2 > 0

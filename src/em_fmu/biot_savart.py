@@ -46,8 +46,9 @@ def flux_density_T(starts_m, ends_m, currents_A, points_m, core_radius_m: float 
     r1, r2 = p - a, p - b
     perpendicular = np.cross(u, r1)                                  # ρ φ̂, (P, S, 3)
     rho2 = np.einsum("psk,psk->ps", perpendicular, perpendicular) + core_radius_m ** 2
-    cos_difference = (np.einsum("psk,psk->ps", u, r1) / np.linalg.norm(r1, axis=-1)
-                      - np.einsum("psk,psk->ps", u, r2) / np.linalg.norm(r2, axis=-1))
+    # a point on an end point (|r| = 0, where u·r = 0 too) adds nothing rather than 0/0
+    cos_difference = (np.einsum("psk,psk->ps", u, r1) / np.maximum(np.linalg.norm(r1, axis=-1), 1e-300)
+                      - np.einsum("psk,psk->ps", u, r2) / np.maximum(np.linalg.norm(r2, axis=-1), 1e-300))
     with np.errstate(invalid="ignore", divide="ignore"):
         scale = np.where(rho2 > 0.0, MU0_H_PER_M * current / (4 * np.pi) * cos_difference / rho2, 0.0)
     return np.einsum("ps,psk->pk", scale, perpendicular)

@@ -120,6 +120,8 @@ class CurrentPath:
         starts, ends, currents, body = [], [], [], []
 
         def add(start, end, current, on="frame"):
+            if np.array_equal(start, end):      # e.g. no gap between wire and strip: no segment (and no 0/0)
+                return
             starts.append(start), ends.append(end), currents.append(current), body.append(on)
 
         # the contact wire: one straight line at the stagger's slope through the contact point
