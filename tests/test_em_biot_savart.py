@@ -2,7 +2,6 @@
 segment, a numerical quadrature of the Biot–Savart integral, the infinite wire, the force
 between parallel wires, the discretisation's order and Newton's third law."""
 import numpy as np
-import pytest
 from scipy.integrate import quad
 
 from em_fmu.biot_savart import MU0_H_PER_M, flux_density_T, segment_forces_N
