@@ -33,6 +33,11 @@ def _unsafe(name: str) -> bool:
     return False
 
 
+# Archives read whole already, by (path, size, modification time): a scenario run again in one
+# process (a study, a soak) does not decompress its FMUs again; a file that changed is read again.
+_CHECKED: dict[tuple[str, int, int], list[str]] = {}
+
+
 def check_archive(archive: str | Path) -> list[str]:
     """Return the entry names of ``archive``; raise if one is unsafe, cannot be read whole
     (every entry is decompressed and its CRC checked), or it is no ZIP."""
@@ -41,6 +46,16 @@ def check_archive(archive: str | Path) -> list[str]:
         raise MissingFileError("is a folder, not an archive file", file=archive)
     if not archive.is_file():
         raise MissingFileError("file not found", file=archive)
+    stat = archive.stat()
+    key = (str(archive.resolve()), stat.st_size, stat.st_mtime_ns)
+    if key in _CHECKED:
+        return list(_CHECKED[key])
+    names = _read_whole(archive)
+    _CHECKED[key] = names
+    return list(names)
+
+
+def _read_whole(archive: Path) -> list[str]:
     try:
         with zipfile.ZipFile(archive) as zf:
             names = zf.namelist()
