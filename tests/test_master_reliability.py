@@ -12,6 +12,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 import master
+from master import archive
 from master.errors import InvalidScenarioError, MissingFileError, StepSizeError
 from master_fmus import OSC_A, OSC_B, build_fmus, oscillator_ssd, rel, write_ssd
 
@@ -171,10 +172,7 @@ def test_an_ssp_with_a_corrupt_entry_is_refused_naming_it(fmus, tmp_path):
         shutil.copy(fmus[name], folder / f"{name}.fmu")
     oscillator_ssd(folder, {n: folder / f"{n}.fmu" for n in ("PcmOscillatorA", "PcmOscillatorB")},
                    name="SystemStructure.ssd")
-    good = tmp_path / "good.ssp"
-    with zipfile.ZipFile(good, "w", zipfile.ZIP_DEFLATED) as zf:
-        for path in folder.iterdir():
-            zf.write(path, path.name)
+    good = archive.pack(folder / "SystemStructure.ssd", tmp_path / "good.ssp")
     with master.read_scenario(good):
         pass
     broken = corrupt_one_entry(good, tmp_path / "broken.ssp", "SystemStructure.ssd")

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import functools
 import hashlib
 import html
 import importlib.metadata
@@ -332,8 +333,10 @@ def python_library() -> tuple[str, str]:
     return soname, str(Path(sysconfig.get_config_var("LIBDIR") or sys.base_prefix) / soname)
 
 
-def build_loader(workdir: Path) -> Path:
-    """Compile ``native/fmi2_loader.c``: the FMU's linux64 binary, in front of pythonfmu's library."""
+@functools.cache
+def loader_binary() -> bytes:
+    """``native/fmi2_loader.c`` compiled: the linux64 binary of every FMU, in front of pythonfmu's library
+    (the same for every model: compiled once per build)."""
     import subprocess
     import sysconfig
 
@@ -343,18 +346,19 @@ def build_loader(workdir: Path) -> Path:
     if shutil.which(compiler) is None:
         compiler = "cc"
     soname, path = python_library()
-    target = workdir / "fmi2_loader.so"
-    command = [compiler, "-shared", "-fPIC", "-O2", "-Wall", "-Wl,-z,nodelete",
-               f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-               f'-DPANTOCAT_PYTHON_LIBRARY="{soname}"', f'-DPANTOCAT_PYTHON_LIBRARY_PATH="{path}"',
-               "-o", str(target), str(LOADER_SOURCE), "-ldl"]
-    try:
-        run = subprocess.run(command, capture_output=True, text=True)
-    except OSError as err:
-        raise BuildError(f"cannot run the C compiler '{compiler}' for the FMU's linux64 binary: {err}") from None
-    if run.returncode != 0:
-        raise BuildError(f"compiling {LOADER_SOURCE.name} failed:\n{run.stderr}")
-    return target
+    with tempfile.TemporaryDirectory(prefix="pantocat-loader-") as tmp:
+        target = Path(tmp) / "fmi2_loader.so"
+        command = [compiler, "-shared", "-fPIC", "-O2", "-Wall", "-Wl,-z,nodelete",
+                   f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+                   f'-DPANTOCAT_PYTHON_LIBRARY="{soname}"', f'-DPANTOCAT_PYTHON_LIBRARY_PATH="{path}"',
+                   "-o", str(target), str(LOADER_SOURCE), "-ldl"]
+        try:
+            run = subprocess.run(command, capture_output=True, text=True)
+        except OSError as err:
+            raise BuildError(f"cannot run the C compiler '{compiler}' for the FMU's linux64 binary: {err}") from None
+        if run.returncode != 0:
+            raise BuildError(f"compiling {LOADER_SOURCE.name} failed:\n{run.stderr}")
+        return target.read_bytes()
 
 
 # -- building ----------------------------------------------------------------------------------------
@@ -381,7 +385,7 @@ def build(spec: ModelSpec, out: Path) -> Path:
             for name in set(sys.modules) - modules_before:
                 if name.startswith(("pantocat_", "_pantocat_")):
                     del sys.modules[name]
-        loader = build_loader(work) if sys.platform.startswith("linux") else None
+        loader = loader_binary() if sys.platform.startswith("linux") else None
         linux64 = f"binaries/linux64/{spec.name}.so"
         with zipfile.ZipFile(raw) as zin:
             xml = complete_model_description(zin.read("modelDescription.xml"), slave, info["pythonfmu"])
@@ -392,7 +396,7 @@ def build(spec: ModelSpec, out: Path) -> Path:
                     name = item.filename
                     if name == linux64 and loader is not None:  # pythonfmu's library goes behind the loader
                         name = f"binaries/linux64/{spec.name}.pythonfmu.so"
-                        zout.write(loader, linux64, compress_type=zipfile.ZIP_DEFLATED)
+                        zout.writestr(linux64, loader, compress_type=zipfile.ZIP_DEFLATED)
                     zout.writestr(name, data, compress_type=zipfile.ZIP_DEFLATED)
                 for name, text in documentation(spec, xml, info).items():
                     zout.writestr(name, text, compress_type=zipfile.ZIP_DEFLATED)
