@@ -105,3 +105,74 @@ def test_the_toy_refuses_bad_values_with_their_names(lag):
     assert any(m.endswith("doStep: target_m = nan is not a finite number") for m in unfinished.errors()), \
         unfinished.messages
     unfinished.close()
+
+
+# -- direct feedthrough: the Gain toy, y = k u + b ----------------------------------------------------
+GAIN = fmubuild.ModelSpec("Gain", "gain_fmu/fmu/gain_slave.py", ("gain_fmu",), (), (),
+                          "gain_fmu/fmu/README.md", root=TOY)
+
+
+@pytest.fixture(scope="module")
+def gain(tmp_path_factory):
+    return fmubuild.build(GAIN, tmp_path_factory.mktemp("toy_gain"))
+
+
+def test_the_gain_declares_its_direct_feedthrough(gain, lag):
+    assert fmubuild.validate(gain) == []
+    md = read_model_description(str(gain))
+    (output,) = md.outputs
+    assert output.variable.name == "output_m"
+    assert [v.name for v in output.dependencies] == ["input_m"]
+    initial = {u.variable.name: {v.name for v in u.dependencies} for u in md.initialUnknowns}
+    assert initial["output_m"] == {"input_m", "gain.factor", "gain.offset_m"}
+    (lag_output,) = read_model_description(str(lag)).outputs
+    assert lag_output.dependencies == []  # no feedthrough: changes in doStep only
+
+
+def _gain_instance(gain, name="gain"):
+    md = read_model_description(str(gain))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(gain)), modelIdentifier="Gain", instanceName=name)
+    fmu.instantiate()
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def test_the_gain_output_follows_a_set_input_without_a_step(gain):
+    fmu, refs = _gain_instance(gain)
+    u, y = refs["input_m"], refs["output_m"]
+    fmu.setReal([refs["gain.factor"], refs["gain.offset_m"]], [3.0, 0.25])
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([u], [2.0])
+    assert fmu.getReal([y]) == [3.0 * 2.0 + 0.25]
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 0.1, noSetFMUStatePriorToCurrentPoint=False)
+    assert fmu.getReal([y]) == [6.25]
+    fmu.setReal([u], [-1.0])  # at t = 0.1, no doStep: the output is already the new input's
+    assert fmu.getReal([y]) == [3.0 * -1.0 + 0.25]
+    fmu.setReal([u], [5.0])
+    saved = fmu.getFMUstate()   # taken with an input set and the output not yet read
+    serialized = fmu.serializeFMUstate(saved)
+    first = fmu.getReal([y])
+    assert first == [15.25]
+    for restored in (saved, fmu.deSerializeFMUstate(serialized)):
+        fmu.setReal([u], [100.0])
+        fmu.setFMUstate(restored)
+        assert fmu.getReal([y]) == first and fmu.getReal([u]) == [5.0]
+        fmu.doStep(0.1, 0.1, noSetFMUStatePriorToCurrentPoint=False)
+        assert fmu.getReal([y]) == first
+    fmu.freeFMUstate(saved)
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+def test_a_table_that_feeds_through_from_no_input_is_refused(gain):
+    import fmuruntime.fmislave as fmislave
+
+    class Broken(fmislave.ModelSlave):
+        PARAMETER_FILE = "gain_fmu/parameters.toml"
+        VARIABLES = (fmislave.Input("input_m", 0.0, "u"),
+                     fmislave.Output("output_m", "y", feedthrough=("input_n",)))
+
+    with pytest.raises(fmislave.SlaveError, match="output 'output_m' declares direct feedthrough from "
+                                                  "input_n, which is not an input"):
+        Broken._declare(Broken.__new__(Broken), Broken.VARIABLES)

@@ -81,12 +81,18 @@ class Output:
 
     With ``size``, the Real outputs ``name[1]`` … ``name[size]`` (``description`` a function of k),
     filled from the model's list in order (entries past its length stay 0). ``depends_on``: the
-    inputs and parameters its initial value depends on (``PARAMETERS``: all but DYNAMIC_PARAMETERS)."""
+    inputs and parameters its initial value depends on (``PARAMETERS``: all but DYNAMIC_PARAMETERS).
+    ``feedthrough``: the inputs its value depends on *directly* (FMI 2.0 direct feedthrough,
+    ``ModelStructure/Outputs`` dependencies; they are initial dependencies too): after an input
+    is set, reading the output gives its value for the new inputs at the current time, with no
+    doStep (the model's ``with_inputs``, see ``modelkit.model``). Without it the output changes
+    in doStep only."""
     name: str
     description: str | Callable[[int], str]
     depends_on: tuple[str, ...] = ()
     size: int | None = None
     kind: str = "Real"
+    feedthrough: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -113,7 +119,9 @@ class ModelSlave(Fmi2Slave):
 
     In initialization mode the outputs are the initial state's for the current parameters and
     inputs; ``exitInitializationMode`` sets that state; ``doStep`` steps it; an FMU state holds
-    it by reference (a model's state is a value).
+    it by reference (a model's state is a value). With outputs of direct feedthrough, an input
+    set while stepping makes the next read of an output take the model's ``with_inputs`` state
+    for the current inputs at the current time (computed once, at that read).
     """
 
     PARAMETER_FILE: str = ""
@@ -142,7 +150,10 @@ class ModelSlave(Fmi2Slave):
         self.values: dict[str, Any] = {}           # current value of every input and parameter, by FMI name
         self.fmi_meta: dict[str, dict] = {}        # unit, min, max of each variable (for pantocat.fmubuild)
         self.initial_dependencies: dict[str, list[str]] = {}  # InitialUnknowns (for pantocat.fmubuild)
+        self.direct_dependencies: dict[str, list[str]] = {}   # Outputs' feedthrough (for pantocat.fmubuild)
         self.list_lengths: dict[str, int] = {}     # list parameters flattened to name[1..n]
+        # outputs not yet computed for the current inputs and parameters: in initialization mode all
+        # of them; while stepping the direct feedthrough ones (an input was set since the last doStep)
         self._dirty = True
         self._warned: set[str] = set()
         # each Real input's and output's value at its value reference (None elsewhere): what
@@ -156,10 +167,22 @@ class ModelSlave(Fmi2Slave):
         self._scalar_outputs: list[tuple[str, int]] = []       # Real outputs: (name, vr)
         self._vector_outputs: list[tuple[str, int]] = []       # sized Real outputs: (name, vr of [1])
         self._declare(self.VARIABLES)
+        self._feedthrough = any(self.direct_dependencies.values())
         self.add_parameters(limits={name: limit for name, (limit, _) in self.LIMITS.items()})
 
     # -- declaring variables -----------------------------------------------------------------------
     def _declare(self, table) -> None:
+        inputs = {item.name for item in table if isinstance(item, Input)}
+        for item in table:
+            if not isinstance(item, Output):
+                continue
+            unknown = [name for name in item.feedthrough if name not in inputs]
+            if unknown:
+                raise SlaveError(f"{type(self).__name__}: output '{item.name}' declares direct feedthrough "
+                                 f"from {', '.join(unknown)}, which is not an input of its table")
+            if item.feedthrough and item.kind != "Real":
+                raise SlaveError(f"{type(self).__name__}: output '{item.name}': direct feedthrough is "
+                                 f"supported for Real outputs only")
         for item in table:
             if isinstance(item, Input):
                 self.add_input(item.name, item.start(self.defaults) if callable(item.start) else item.start,
@@ -172,11 +195,12 @@ class ModelSlave(Fmi2Slave):
                 self.add_discrete_output(item.name, (lambda name: lambda: self.discrete_values[name])(item.name),
                                          item.description, depends_on=self._dependencies(item.depends_on))
             elif item.size is None:
-                vr = self.add_real_output(item.name, item.description, self._dependencies(item.depends_on))
+                vr = self.add_real_output(item.name, item.description, self._dependencies(item.depends_on),
+                                          item.feedthrough)
                 self._scalar_outputs.append((item.name, vr))
             else:
                 refs = [self.add_real_output(f"{item.name}[{k}]", item.description(k),
-                                             self._dependencies(item.depends_on))
+                                             self._dependencies(item.depends_on), item.feedthrough)
                         for k in range(1, item.size + 1)]
                 assert refs == list(range(refs[0], refs[0] + item.size))  # one slice of the table
                 self._vector_outputs.append((item.name, refs[0]))
@@ -210,10 +234,12 @@ class ModelSlave(Fmi2Slave):
         self._table_slot(variable.value_reference, float(start))
         self._meta(name, unit_of(name))
 
-    def add_real_output(self, name: str, description: str, depends_on: Iterable[str] = ()) -> int:
+    def add_real_output(self, name: str, description: str, depends_on: Iterable[str] = (),
+                        feedthrough: Iterable[str] = ()) -> int:
         """A Real output whose value the model writes to ``real_values[vr]``; returns vr.
 
-        Read at every step, so ``get_real`` takes them straight from that list."""
+        Read at every step, so ``get_real`` takes them straight from that list. ``feedthrough``:
+        the inputs it depends on directly (also initial dependencies)."""
         reference: list[int] = []
         variable = Real(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated,
                         description=description,
@@ -223,7 +249,8 @@ class ModelSlave(Fmi2Slave):
         reference.append(vr)
         self._table_slot(vr, 0.0)
         self._meta(name, unit_of(name))
-        self.initial_dependencies[name] = list(depends_on)
+        self.direct_dependencies[name] = list(feedthrough)
+        self.initial_dependencies[name] = list(dict.fromkeys([*depends_on, *feedthrough]))
         return vr
 
     def _table_slot(self, vr: int, value: float) -> None:
@@ -344,9 +371,12 @@ class ModelSlave(Fmi2Slave):
         self._dirty = True
 
     def _output(self, getter: Callable[[], Any]):
-        if self.phase == INITIALIZATION and self._dirty:
-            self.initial_outputs()
-            self._dirty = False
+        if self._dirty:
+            if self.phase == INITIALIZATION:
+                self.initial_outputs()
+                self._dirty = False
+            elif self.phase == STEPPING and self._feedthrough:
+                self.follow_inputs()
         return getter()
 
     # -- logging -----------------------------------------------------------------------------------
@@ -423,6 +453,7 @@ class ModelSlave(Fmi2Slave):
                                        f"(continuing from its own state)")
             self._with_sound_compile_cache("doStep", self.advance, t, h)
             self.time = t + h
+            self._dirty = False  # the new state is for the current inputs
             return True
         except StepMayShrink as err:  # pythonfmu answers False with fmi2Discard
             self.log(f"{self.instance_name}: doStep discarded at t = {current_time!r} s, h = {step_size!r} s: "
@@ -439,6 +470,8 @@ class ModelSlave(Fmi2Slave):
 
     def get_real(self, vrs):
         if self.phase == STEPPING:  # Real inputs and outputs, read at every step: straight from the table
+            if self._dirty and self._feedthrough:
+                self._guard("getReal", self.follow_inputs)
             try:
                 values = list(map(self.real_values.__getitem__, vrs))
             except IndexError:
@@ -537,7 +570,12 @@ class ModelSlave(Fmi2Slave):
             if p[name] > limit:
                 raise SlaveError(f"parameter '{name}' must be <= {limit} in this FMU (got {p[name]}): {why}")
         module, _, cls = self.MODEL.partition(":")
-        model = getattr(self.bundle.import_module(module), cls).from_parameters(p, self)
+        model_class = getattr(self.bundle.import_module(module), cls)
+        if self._feedthrough and not callable(getattr(model_class, "with_inputs", None)):
+            direct = [name for name, inputs in self.direct_dependencies.items() if inputs]
+            raise SlaveError(f"{self.MODEL}: the outputs {', '.join(direct)} are declared with direct feedthrough, "
+                             f"but the model has no with_inputs(state, inputs, t) (see modelkit.model)")
+        model = model_class.from_parameters(p, self)
         self.info(f"{type(self).__name__}: model built from bundle {self.bundle.id} at {self.bundle.root}")
         return model
 
@@ -560,6 +598,12 @@ class ModelSlave(Fmi2Slave):
         self.state = model.initial_state(self.values, self.start_time)
         self._publish(model.outputs(self.state))
         self.info(f"initial state: {model.describe(self.state)}")
+
+    def follow_inputs(self) -> None:
+        """The outputs of direct feedthrough for the inputs set since the last doStep, at the current time."""
+        self.state = self.model.with_inputs(self.state, self.values, self.time)
+        self._publish(self.model.outputs(self.state))
+        self._dirty = False
 
     def advance(self, t: float, h: float) -> None:
         self.state = self.model.step(self.state, self.values, t, h)

@@ -16,6 +16,17 @@ A model package (``catenary_fmu``, ``pantograph_fmu``, …) offers a class with
   come back as dicts of their fields, tuples as lists);
 - ``describe(state)``: a line for the log about the initial state.
 
+A model with outputs of *direct feedthrough* (they depend on the inputs of the same instant,
+as a force table's force on the height it is read at; its slave declares them with
+``Output(..., feedthrough=(input names))``) also offers
+
+- ``with_inputs(state, inputs, t)``: the state at the same time ``t`` for inputs that changed
+  since ``state`` was made. The slave calls it when an input was set after the last step and
+  an output is read (FMI 2.0: ``fmi2GetReal`` after ``fmi2SetReal`` gives the outputs for the
+  new inputs, with no ``fmi2DoStep``). Like ``step`` it makes a new state and never writes into
+  the old one (a saved state stays valid); the outputs that do not feed through come out as
+  they were, and ``step`` from it continues as from ``state`` with the same inputs.
+
 A failure the message explains (a bad input, a step that may succeed smaller) raises a
 :class:`~modelkit.errors.ModelError`; :class:`StepMayShrink` says that a smaller step may
 succeed. The physics stays plain numpy code, and the model runs without FMI:
@@ -34,6 +45,19 @@ succeed. The physics stays plain numpy code, and the model runs without FMI:
 >>> state = model.initial_state({"u": 1.0}, t=0.0)
 >>> model.outputs(model.step(state, {"u": 0.0}, t=0.0, h=0.5))
 {'x': 0.5}
+
+A gain y = k·u feeds its input through; its state is the input it was last given:
+
+>>> class Gain:
+...     def __init__(self, k): self.k = k
+...     def initial_state(self, inputs, t): return finite_input(inputs, "u")
+...     def step(self, state, inputs, t, h): return finite_input(inputs, "u")
+...     def with_inputs(self, state, inputs, t): return finite_input(inputs, "u")
+...     def outputs(self, state): return {"y": self.k * state}
+>>> gain = Gain(3.0)
+>>> state = gain.initial_state({"u": 1.0}, t=0.0)
+>>> gain.outputs(gain.with_inputs(state, {"u": 2.0}, t=0.0)), gain.outputs(state)
+({'y': 6.0}, {'y': 3.0})
 """
 from __future__ import annotations
 

@@ -14,7 +14,8 @@ made relative, as the bundle imports them as subpackages of a package of its own
 a manifest of their SHA-256 digests and the bundle id, a digest of all of it. pythonfmu builds the FMU from that; then
 ``modelDescription.xml`` is rewritten with what pythonfmu leaves out: units and
 ``UnitDefinitions``, min/max of the parameters, the ``ModelStructure`` (Outputs
-without direct feedthrough, InitialUnknowns with their dependencies), and the
+with the inputs of their direct feedthrough, none for most, InitialUnknowns with
+their dependencies), and the
 documentation is added. Finally ``fmpy.validate_fmu`` must report no problem.
 
 All interface facts (names, descriptions, units, bounds, dependencies) come from
@@ -283,8 +284,9 @@ def complete_model_description(xml: bytes, slave, pythonfmu_version: str) -> byt
     for sv in variables:
         causality, name = sv.get("causality"), sv.get("name")
         if causality == "output":
-            # No direct feedthrough: outputs change in doStep only (the inputs are end-of-step values).
-            ET.SubElement(outputs, "Unknown", index=str(index[name]), dependencies="")
+            # The inputs of its direct feedthrough; none: the output changes in doStep only.
+            direct = sorted(index[d] for d in slave.direct_dependencies.get(name, ()))
+            ET.SubElement(outputs, "Unknown", index=str(index[name]), dependencies=" ".join(map(str, direct)))
         if causality == "calculatedParameter" or (causality == "output" and sv.get("initial", "calculated")
                                                   in ("calculated", "approx")):
             try:
