@@ -36,7 +36,7 @@ test-all: $(VENV)/.installed system-deps
 bench: $(VENV)/.installed fmus
 	$(VENV)/bin/python benchmarks/run.py
 
-# FMI 2.0 co-simulation FMUs (pythonfmu), validated with fmpy: fmus/Catenary.fmu, fmus/Pantograph.fmu,
+# FMI 2.0 co-simulation FMUs (pythonfmu), validated with fmpy: fmus/Catenary.fmu, fmus/Pantograph.fmu, fmus/Aerodynamics.fmu,
 # fmus/PantographVehicle.fmu
 fmus: $(VENV)/.installed
 	$(VENV)/bin/python -m pantocat.fmubuild --out fmus

@@ -1,6 +1,6 @@
 """Build the pantocat FMUs (FMI 2.0 co-simulation, pythonfmu) and complete their model descriptions.
 
-    python -m pantocat.fmubuild --out fmus               # Catenary, Pantograph, PantographVehicle (make fmus)
+    python -m pantocat.fmubuild --out fmus               # Catenary, Pantograph, PantographVehicle, Aerodynamics (make fmus)
     python -m pantocat.fmubuild --out fmus Pantograph    # one of them
 
 With every model built, the shipped scenarios (``scenarios/*.ssd``) are also packed
@@ -62,6 +62,8 @@ class ModelSpec:
     requirements: tuple[str, ...]  # their distributions, for resources/requirements.txt
     readme: str                    # FMU documentation, relative to root
     root: Path = SRC               # where the model package, slave script and readme are
+    # files made at build time into the bundle: (path in it, "module:function" writing that file)
+    generated: tuple[tuple[str, str], ...] = ()
 
 
 # Bundled into every FMU with the model's own packages: the models' framework and the FMU runtime.
@@ -76,6 +78,9 @@ MODELS = {
     "PantographVehicle": ModelSpec("PantographVehicle", "pantograph_fmu/fmu/pantograph_vehicle_slave.py",
                                    ("pantograph_fmu",), ("numpy", "scipy.optimize", "numba"),
                                    ("numpy", "scipy", "numba"), "pantograph_fmu/fmu/PantographVehicle.md"),
+    "Aerodynamics": ModelSpec("Aerodynamics", "aero_fmu/fmu/aerodynamics_slave.py", ("aero_fmu",),
+                              ("numpy", "scipy.interpolate"), ("numpy", "scipy"), "aero_fmu/fmu/README.md",
+                              generated=(("aero_fmu/aerodynamics_table.csv", "aero_fmu.model:write_bundled_table"),)),
 }
 
 
@@ -181,6 +186,12 @@ def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
                 shutil.copy2(path, target)
             manifest[rel] = hashlib.sha256(target.read_bytes()).hexdigest()
             os.utime(target, ns=(SOURCE_MTIME_NS, SOURCE_MTIME_NS))
+    for rel, writer in spec.generated:  # e.g. a force table the model reads
+        module, _, function = writer.partition(":")
+        target = bundle / rel
+        getattr(importlib.import_module(module), function)(target)
+        manifest[rel] = hashlib.sha256(target.read_bytes()).hexdigest()
+        os.utime(target, ns=(SOURCE_MTIME_NS, SOURCE_MTIME_NS))
     template = (spec.root / spec.slave).read_text(encoding="utf-8")
     version = pantocat_version()
     identity = json.dumps({"model": spec.name, "manifest": manifest, "version": version,

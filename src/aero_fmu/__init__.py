@@ -1,0 +1,1 @@
+"""Aerodynamic loads on the pantograph's parts: part model, calibration, force table, co-simulation model."""

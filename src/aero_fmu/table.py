@@ -1,0 +1,220 @@
+"""The aerodynamic force table: the nine loads on the pantograph's bodies (``aero_fmu.parts.LOADS``) against
+air speed and working height, for both directions of travel, as a CSV file with units and provenance, and
+its interpolation.
+
+The file has ``#`` header lines (what it is, units, the calibration and its residuals, the parameter
+values it was built from and their fingerprints), a column line, then one row per grid point:
+direction outer (knee leading 1, trailing 0), air speed, working height inner. The loads are at the
+air density ``air.reference_density_kg_per_m3`` with the calibration applied.
+
+Interpolation: monotone cubic (``scipy.interpolate.PchipInterpolator``) along the air speed, then
+along the working height: it passes through every node, keeps the data's monotony between them (no
+overshoot) and has a continuous slope. Beyond the highest speed the loads follow the v² law from the
+edge, ``F(v) = F(v_max)·(v/v_max)²``; a negative air speed (a tail wind faster than the train)
+reverses the flow, so it reads the other direction's loads at |v|; a working height outside the table
+takes the nearest edge (the model warns once for each).
+
+>>> from aero_fmu.parameters import default_parameters
+>>> from pantograph_fmu.multibody.pantograph import default_parameters as multibody_parameters
+>>> table = build_table(default_parameters(), multibody_parameters())
+>>> table.loads.shape                    # directions, speeds, heights, loads
+(2, 21, 15, 9)
+>>> interpolate = table.interpolator()
+>>> bool(interpolate(True, 44.0, 1.7)["head_force_z_N"] > 0)
+True
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from modelkit.errors import ModelError
+
+from .calibration import Calibration, StaticContact, calibrate
+from .parameters import OPERATION
+from .parts import LOADS, configuration_at, part_loads
+
+KEYS = ("knee_leading", "air_speed_m_per_s", "working_height_m")
+COLUMNS = KEYS + LOADS
+TITLE = "# aero_fmu force table: air loads on the pantograph's bodies at their centres of mass"
+# the multibody pantograph's sections a table depends on (geometry, centres of mass, drive, range)
+MULTIBODY_SECTIONS = ("base", "lower_arm", "upper_arm", "lower_guide_rod", "upper_guide_rod", "head_support", "head",
+                      "drive", "working_range")
+
+
+class TableError(ModelError, ValueError):
+    """A force table that cannot be used; the message names the file and the row."""
+
+
+def _hash(values: dict) -> str:
+    return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def table_parameters(p) -> dict:
+    """The entries of ``p`` a table is built from (all but ``operation.*``, which the FMU applies)."""
+    return {name: value for name, value in p.as_dict().items() if not name.startswith(OPERATION)}
+
+
+def parameter_fingerprint(p) -> str:
+    """A short hash of the aerodynamic parameters a table was built from (to refuse a stale table).
+
+    >>> from aero_fmu.parameters import default_parameters
+    >>> p = default_parameters()
+    >>> parameter_fingerprint(p) == parameter_fingerprint(p.with_overrides({"operation.lift_factor": 0.0}))
+    True
+    >>> parameter_fingerprint(p) == parameter_fingerprint(p.with_overrides({"head.drag_coefficient": 1.0}))
+    False
+    """
+    return _hash(table_parameters(p))
+
+
+def multibody_fingerprint(multibody) -> str:
+    """A short hash of the multibody pantograph's entries that a table depends on (``MULTIBODY_SECTIONS``)."""
+    return _hash({name: value for name, value in multibody.as_dict().items()
+                  if name.split(".", 1)[0] in MULTIBODY_SECTIONS})
+
+
+def _axis(lowest: float, highest: float, step: float) -> np.ndarray:
+    count = int(round((highest - lowest) / step)) + 1
+    return np.round(np.linspace(lowest, highest, max(count, 2)), 12)
+
+
+@dataclass(frozen=True)
+class ForceTable:
+    """The grid (air speeds (S,) from 0, working heights (H,)) and the loads on it, (2, S, H, 9):
+    index 0 knee trailing, 1 knee leading; the last axis in the order of ``LOADS``."""
+    air_speeds_m_per_s: np.ndarray
+    working_heights_m: np.ndarray
+    loads: np.ndarray
+    fingerprint: str = ""
+    multibody_fingerprint: str = ""
+    calibration_lines: tuple[str, ...] = ()
+
+    def interpolator(self) -> "TableInterpolator":
+        return TableInterpolator(self)
+
+
+def build_table(p, multibody, calibration: Calibration | None = None) -> ForceTable:
+    """Calibrate (unless ``calibration`` is given) and tabulate (CLI: ``pantocat aero table``)."""
+    calibration = calibrate(p, multibody, StaticContact(multibody)) if calibration is None else calibration
+    speeds = _axis(0.0, p["table.highest_air_speed_m_per_s"], p["table.air_speed_step_m_per_s"])
+    heights = _axis(multibody["working_range.lowest_m"], multibody["working_range.highest_m"],
+                    p["table.working_height_step_m"])
+    configs = [configuration_at(multibody, h) for h in heights]
+    loads = np.array([[[[part_loads(p, multibody, h, v, bool(leading), config=config, **calibration.factors())[name]
+                         for name in LOADS] for h, config in zip(heights, configs)] for v in speeds]
+                      for leading in (0, 1)])
+    return ForceTable(speeds, heights, loads, parameter_fingerprint(p), multibody_fingerprint(multibody),
+                      tuple(calibration.report().splitlines()))
+
+
+def write_table(table: ForceTable, file, p) -> None:
+    """Write ``table`` as CSV with its units and provenance (the parameter values it was built from)."""
+    lines = [TITLE,
+             "# units: knee_leading 1 (the knee points in the direction of travel, the air flows towards -x) or 0 "
+             "(it trails, the air flows towards +x); air speed relative to the pantograph [m/s]; working height, "
+             "contact strip above the base frame's mounting plane [m]; forces [N] along the pantograph's x (lower-arm "
+             "pivot towards the knee) and z (up) at each body's centre of mass; pitching moments [N m] about the "
+             "lateral axis, x towards z positive. At the air density below; the calibration is applied.",
+             "# built by aero_fmu.table.build_table (pantocat aero table) from aero_fmu/parameters.toml and the "
+             "geometry of pantograph_fmu/multibody_parameters.toml",
+             f"# parameter fingerprint: {table.fingerprint}",
+             f"# multibody parameter fingerprint: {table.multibody_fingerprint}"]
+    lines += [f"# {line}" for line in table.calibration_lines]
+    lines += [f"# parameter {name} = {json.dumps(value)}" for name, value in sorted(table_parameters(p).items())]
+    lines.append(",".join(COLUMNS))
+    for d, leading in enumerate((0, 1)):
+        for i, speed in enumerate(table.air_speeds_m_per_s):
+            for j, height in enumerate(table.working_heights_m):
+                lines.append(",".join([str(leading), repr(float(speed)), repr(float(height))]
+                                      + [repr(float(v)) for v in table.loads[d, i, j]]))
+    Path(file).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def read_table(file) -> ForceTable:
+    """Read a table written by :func:`write_table`, refusing anything malformed with the file and row."""
+    file = Path(file)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except OSError as err:
+        raise TableError(f"{file}: cannot read the force table ({err.strerror})") from None
+    lines = text.splitlines()
+    if not lines or lines[0] != TITLE:
+        raise TableError(f"{file}, row 1: not an aero_fmu force table (the first line must be '{TITLE}')")
+    fingerprints, calibration, rows, header_seen = {}, [], [], False
+    for number, line in enumerate(lines, start=1):
+        if line.startswith("#"):
+            key, _, value = line[1:].strip().partition(":")
+            if key in ("parameter fingerprint", "multibody parameter fingerprint"):
+                fingerprints[key] = value.strip()
+            elif line.startswith(("# calibration", "#   ")):
+                calibration.append(line[2:])
+            continue
+        if not header_seen:
+            if tuple(c.strip() for c in line.split(",")) != COLUMNS:
+                raise TableError(f"{file}, row {number}: expected the columns {','.join(COLUMNS)}, got '{line}'")
+            header_seen = True
+            continue
+        fields = line.split(",")
+        if len(fields) != len(COLUMNS):
+            raise TableError(f"{file}, row {number}: {len(fields)} fields, expected {len(COLUMNS)}: '{line}'")
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            raise TableError(f"{file}, row {number}: not a number in '{line}'") from None
+        if not all(math.isfinite(v) for v in values):
+            raise TableError(f"{file}, row {number}: not a finite number in '{line}'")
+        rows.append((number, values))
+    if not rows:
+        raise TableError(f"{file}: the force table has no rows")
+    data = np.array([values for _, values in rows])
+    speeds, heights = np.unique(data[:, 1]), np.unique(data[:, 2])
+    if len(speeds) < 2 or len(heights) < 2 or speeds[0] != 0.0:
+        raise TableError(f"{file}: the table needs at least 2 air speeds from 0 m/s and 2 working heights "
+                         f"(got {len(speeds)} speeds from {speeds[0]} m/s, {len(heights)} heights)")
+    grid = [(leading, v, h) for leading in (0.0, 1.0) for v in speeds for h in heights]
+    for k, (number, values) in enumerate(rows):        # direction outer, speeds, heights inner: a full grid
+        expected = grid[k] if k < len(grid) else None
+        if expected is None or tuple(values[:3]) != expected:
+            raise TableError(f"{file}, row {number}: expected the grid point (knee_leading, air speed, working "
+                             f"height) = {expected}, got {tuple(values[:3])}: the rows must be a full grid, "
+                             f"direction 0 then 1, air speeds and working heights increasing (heights inner)")
+    if len(rows) != len(grid):
+        raise TableError(f"{file}: {len(rows)} rows, a full grid of 2 x {speeds.size} x {heights.size} needs {len(grid)}")
+    loads = data[:, 3:].reshape(2, speeds.size, heights.size, len(LOADS))
+    return ForceTable(speeds, heights, loads, fingerprints.get("parameter fingerprint", ""),
+                      fingerprints.get("multibody parameter fingerprint", ""), tuple(calibration))
+
+
+class TableInterpolator:
+    """Monotone cubic interpolation in air speed, then in working height (the module's docstring)."""
+
+    def __init__(self, table: ForceTable):
+        self.table = table
+        self.highest_speed_m_per_s = float(table.air_speeds_m_per_s[-1])
+        # along the speed for each direction: (H, 9) at a speed
+        self._along_speed = [PchipInterpolator(table.air_speeds_m_per_s, table.loads[d], axis=0) for d in (0, 1)]
+
+    def outside(self, air_speed_m_per_s: float, working_height_m: float) -> tuple[bool, bool]:
+        """Whether the speed is beyond the table (the v² law is used) and whether the height is (clamped)."""
+        h = self.table.working_heights_m
+        return abs(air_speed_m_per_s) > self.highest_speed_m_per_s, not h[0] <= working_height_m <= h[-1]
+
+    def __call__(self, knee_leading: bool, air_speed_m_per_s: float, working_height_m: float) -> dict:
+        """The nine loads by name at a point."""
+        if air_speed_m_per_s < 0.0:          # the flow reverses
+            knee_leading, air_speed_m_per_s = not knee_leading, -air_speed_m_per_s
+        speed = min(air_speed_m_per_s, self.highest_speed_m_per_s)
+        h = self.table.working_heights_m
+        height = min(max(working_height_m, h[0]), h[-1])
+        at_speed = self._along_speed[int(bool(knee_leading))](speed)
+        values = PchipInterpolator(h, at_speed, axis=0)(height)
+        if air_speed_m_per_s > speed:
+            values = values * (air_speed_m_per_s / speed) ** 2
+        return {name: float(v) for name, v in zip(LOADS, values)}
