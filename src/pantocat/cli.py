@@ -6,6 +6,7 @@
                  [--via fmu]
     pantocat catenary presag [--json FILE] [--set NAME=VALUE ...]
     pantocat study sensitivity [--speed KMH ...] [--json FILE] [--markdown FILE] [--set NAME=VALUE ...]
+    pantocat aero table --out FILE.csv | aero calibrate [--set aero.NAME=VALUE|multibody.NAME=VALUE ...]
 
 ``--set`` names carry the model as a prefix: ``catenary.contact_wire.tension_N=18000``,
 ``pantograph.uplift.static_force_N=110``. Output folders (``--out``) follow
@@ -32,7 +33,7 @@ from catenary_fmu.statics import ShapeFindingError
 from master import MasterError, ScenarioError
 from modelkit.parameters import parse_assignment
 
-from . import __version__, parameter_sets
+from . import __version__, aero, parameter_sets
 from .cosim import run_scenario
 from .en50318 import analysed_section
 from .interrupts import exit_status, handling_signals, received
@@ -316,6 +317,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_set(sensitivity)
     sensitivity.add_argument("--no-progress", action="store_true", help="no progress messages")
     sensitivity.set_defaults(handler=run_study_sensitivity)
+
+    aero.add_command(commands, add_set)
     return parser
 
 
