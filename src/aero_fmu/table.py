@@ -7,9 +7,12 @@ values it was built from and their fingerprints), a column line, then one row pe
 direction outer (knee leading 1, trailing 0), air speed, working height inner. The loads are at the
 air density ``air.reference_density_kg_per_m3`` with the calibration applied.
 
-Interpolation: monotone cubic (``scipy.interpolate.PchipInterpolator``) along the air speed, then
-along the working height: it passes through every node, keeps the data's monotony between them (no
-overshoot) and has a continuous slope. Beyond the highest speed the loads follow the v² law from the
+Interpolation: monotone cubic (``scipy.interpolate.PchipInterpolator``) along the square of the air
+speed (the dynamic pressure's variable), then along the working height: it passes through every
+node, keeps the data's monotony between them (no overshoot) and has a continuous slope; and as a
+load that follows the v² law is linear in v², which the monotone cubic reproduces exactly, the
+table's speed axis adds no error to the part model's loads (a measured table with Reynolds-number
+effects is interpolated monotone all the same). Beyond the highest speed the loads follow the v² law from the
 edge, ``F(v) = F(v_max)·(v/v_max)²``; a negative air speed (a tail wind faster than the train)
 reverses the flow, so it reads the other direction's loads at |v|; a working height outside the table
 takes the nearest edge (the model warns once for each).
@@ -198,8 +201,8 @@ class TableInterpolator:
     def __init__(self, table: ForceTable):
         self.table = table
         self.highest_speed_m_per_s = float(table.air_speeds_m_per_s[-1])
-        # along the speed for each direction: (H, 9) at a speed
-        self._along_speed = [PchipInterpolator(table.air_speeds_m_per_s, table.loads[d], axis=0) for d in (0, 1)]
+        # along the speed squared for each direction: (H, 9) at a speed
+        self._along_speed = [PchipInterpolator(table.air_speeds_m_per_s ** 2, table.loads[d], axis=0) for d in (0, 1)]
 
     def outside(self, air_speed_m_per_s: float, working_height_m: float) -> tuple[bool, bool]:
         """Whether the speed is beyond the table (the v² law is used) and whether the height is (clamped)."""
@@ -213,7 +216,7 @@ class TableInterpolator:
         speed = min(air_speed_m_per_s, self.highest_speed_m_per_s)
         h = self.table.working_heights_m
         height = min(max(working_height_m, h[0]), h[-1])
-        at_speed = self._along_speed[int(bool(knee_leading))](speed)
+        at_speed = self._along_speed[int(bool(knee_leading))](speed ** 2)
         values = PchipInterpolator(h, at_speed, axis=0)(height)
         if air_speed_m_per_s > speed:
             values = values * (air_speed_m_per_s / speed) ** 2
