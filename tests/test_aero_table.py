@@ -81,18 +81,17 @@ def test_interpolation_is_monotone_along_the_speed(table):
             assert np.all(sign * steps[:, k] >= -1e-12), LOADS[k]
 
 
-def test_interpolation_is_monotone_along_the_height_where_the_nodes_are(table):
-    """Between height nodes the interpolant stays within its neighbouring nodes' values (no overshoot)."""
+def test_interpolation_does_not_overshoot_along_the_height(table):
+    """In every height interval the interpolant stays between its two node values (monotone cubic)."""
     interpolate = table.interpolator()
-    heights, v = table.working_heights_m, 44.0
-    nodes = np.array([list(interpolate(True, v, h).values()) for h in heights])
-    for j in range(len(heights) - 1):
-        for h in np.linspace(heights[j], heights[j + 1], 7)[1:-1]:
-            got = np.array(list(interpolate(True, v, h).values()))
+    heights = table.working_heights_m
+    for v in (44.0, 45.0):              # a speed node, and between two
+        nodes = np.array([list(interpolate(True, v, h).values()) for h in heights])
+        for j in range(len(heights) - 1):
             low, high = np.minimum(nodes[j], nodes[j + 1]), np.maximum(nodes[j], nodes[j + 1])
-            monotone = np.sign(nodes[min(j + 1, len(heights) - 1)] - nodes[j]) == np.sign(
-                nodes[min(j + 2, len(heights) - 1)] - nodes[j + 1])
-            assert np.all((got >= low - 1e-12) & (got <= high + 1e-12) | ~monotone)
+            for h in np.linspace(heights[j], heights[j + 1], 7)[1:-1]:
+                got = np.array(list(interpolate(True, v, h).values()))
+                assert np.all((got >= low - 1e-12) & (got <= high + 1e-12)), (v, h)
 
 
 def test_beyond_the_table_the_v_squared_law_extrapolates(table):
