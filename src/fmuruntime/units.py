@@ -9,9 +9,9 @@ from __future__ import annotations
 
 # Unit from the suffix of a name (the parameter files' convention); longest suffix first.
 _UNIT_SUFFIXES = (
-    ("_kg_per_m", "kg/m"), ("_Ns_per_m", "N.s/m"), ("_N_per_m", "N/m"), ("_m_per_s", "m/s"),
+    ("_kg_per_m3", "kg/m3"), ("_kg_per_m", "kg/m"), ("_Ns_per_m", "N.s/m"), ("_N_per_m", "N/m"), ("_m_per_s", "m/s"),
     ("_rad_per_m", "rad/m"), ("_per_s", "1/s"), ("_Nm2", "N.m2"), ("_kgm2", "kg.m2"), ("_kmh", "km/h"),
-    ("_m_rad", "m.rad"), ("_rad", "rad"), ("_deg", "deg"), ("_kg", "kg"), ("_Nm", "N.m"),
+    ("_m_rad", "m.rad"), ("_m2", "m2"), ("_rad", "rad"), ("_deg", "deg"), ("_kg", "kg"), ("_Nm", "N.m"),
     ("_N", "N"), ("_m", "m"), ("_s", "s"),
 )
 # FMI 2.0 UnitDefinitions: SI base-unit exponents (and factor) of every unit used.
@@ -22,6 +22,8 @@ UNIT_DEFINITIONS = {
     "km/h": {"m": 1, "s": -1, "factor": 1 / 3.6},
     "kg": {"kg": 1},
     "kg/m": {"kg": 1, "m": -1},
+    "kg/m3": {"kg": 1, "m": -3},
+    "m2": {"m": 2},
     "N/m": {"kg": 1, "s": -2},
     "N.s/m": {"kg": 1, "s": -1},
     "N.m2": {"kg": 1, "m": 3, "s": -2},
