@@ -173,3 +173,17 @@ def test_other_malformed_tables_are_refused(csv, tmp_path):
         read_table(short)
     with pytest.raises(TableError, match="cannot read the force table"):
         read_table(tmp_path / "missing.csv")
+
+
+def test_the_local_monotone_cubic_is_scipys(table):
+    """Along the height the interpolator evaluates PchipInterpolator's cubic on four nodes: the same values."""
+    from scipy.interpolate import PchipInterpolator
+
+    interpolate = table.interpolator()
+    heights = table.working_heights_m
+    for v in (0.0, 10.0, 47.5, 80.0):
+        at_speed = interpolate._along_speed[1](v ** 2)
+        reference = PchipInterpolator(heights, at_speed, axis=0)
+        for h in np.concatenate([np.linspace(1.0, 2.4, 29), [1.0001, 2.3999]]):
+            got = np.array(list(interpolate(True, v, h).values()))
+            assert np.allclose(got, reference(h), rtol=1e-13, atol=1e-13 * np.abs(at_speed).max()), (v, h)
