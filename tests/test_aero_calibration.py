@@ -101,3 +101,24 @@ def test_the_command_writes_the_calibrated_table(tmp_path, capsys):
 def test_the_command_refuses_unusable_input(argv, words, capsys):
     assert main(argv) == 2
     assert words in capsys.readouterr().err
+
+
+def test_the_sensitivity_study(default):
+    """Held factor: each value moves the force (the head's lift by its own tenth); recalibrated: the
+    calibration absorbs every aerodynamic value, the force at 160 km/h stays at its fit."""
+    from aero_fmu import sensitivity
+    from aero_fmu.parts import part_loads
+
+    base, cases, others = sensitivity.run(default_parameters(), multibody_parameters())
+    assert base == pytest.approx(default.computed_N[2], rel=1e-12)
+    by_label = {case.label: case for case in cases}
+    assert [label for label, *_ in sensitivity.CASES] == list(by_label)
+    head_lift = part_loads(default_parameters(), multibody_parameters(), 1.7, 160 / 3.6, True,
+                           **default.factors())["head_force_z_N"]
+    assert by_label["head lift coefficient +10 %"].held_N - base == pytest.approx(0.1 * head_lift, rel=0.03)
+    for label, aero, mechanical in sensitivity.CASES:
+        if not mechanical and "knee trailing" not in label:
+            assert by_label[label].recalibrated_N == pytest.approx(base, abs=0.05), label
+    assert by_label["upper arm diameter 0.08 -> 0.1 m"].held_N < base - 1.0     # knee leading: it presses down
+    assert others["knee trailing"] > base + 5.0                                 # knee trailing: it lifts
+    assert "| head frontal area 0.2 -> 0.24 m2 |" in sensitivity.markdown(base, cases, others)

@@ -2,6 +2,7 @@
 
     pantocat aero table --out FILE.csv [--set NAME=VALUE ...]   calibrate, then write the table
     pantocat aero calibrate [--set NAME=VALUE ...]              print the calibration and its residuals
+    pantocat aero sensitivity [--set NAME=VALUE ...]            the README's table of the open values
 
 ``--set`` names carry the parameter file as a prefix: ``aero.head.drag_coefficient=1.0`` (the
 aerodynamic parameters), ``multibody.drive.static_contact_force_N=108`` (the multibody
@@ -16,6 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from aero_fmu.calibration import StaticContact, calibrate
+from aero_fmu import sensitivity
 from aero_fmu.parameters import default_parameters as aero_defaults
 from aero_fmu.table import build_table, write_table
 from modelkit.parameters import ParameterError, parse_assignment
@@ -63,6 +65,11 @@ def run_calibrate(args) -> int:
     return 0
 
 
+def run_sensitivity(args) -> int:
+    print(sensitivity.markdown(*sensitivity.run(*parameter_sets(args.set))))
+    return 0
+
+
 def add_command(commands, add_set) -> None:
     """The ``aero`` subcommand on the ``pantocat`` parser's ``commands``."""
     aero = commands.add_parser("aero", help="the aerodynamic force table and its calibration")
@@ -70,6 +77,7 @@ def add_command(commands, add_set) -> None:
     table = actions.add_parser("table", help="calibrate on the wind-tunnel uplift and write the force table (CSV)")
     table.add_argument("--out", type=Path, required=True, metavar="FILE", help="the table's CSV file")
     calibration = actions.add_parser("calibrate", help="the calibration's free factor and residuals per speed")
-    for sub, handler in ((table, run_table), (calibration, run_calibrate)):
+    study = actions.add_parser("sensitivity", help="how each open value moves the static force at 160 km/h (Markdown)")
+    for sub, handler in ((table, run_table), (calibration, run_calibrate), (study, run_sensitivity)):
         add_set(sub)
         sub.set_defaults(handler=handler)
