@@ -27,6 +27,7 @@ from operator import itemgetter, mul
 from typing import Any, Collection, Sequence
 
 from .errors import FMUError, NonFiniteValueError, SimulationError
+from .feedthrough import direct_inputs, link_dependencies, refuse_algebraic_loops, stages
 from .fmi2 import Slave
 
 
@@ -50,6 +51,11 @@ class Coupling:
     ``values[i]`` is what was last written to the input of ``links[i]``. A target
     whose inputs would not change is not written again, unless :meth:`invalidate`
     said that its inputs may differ from ``values`` (after ``fmi2SetFMUstate``).
+
+    Outputs of direct feedthrough (:mod:`master.feedthrough`, read from each FMU's model
+    description) make the exchange go in stages: a link is read once the inputs its
+    source's output depends on are written (the links of an algebraic loop, which only an
+    iteration solves, in one stage).
     """
 
     def __init__(self, slaves: Sequence[Slave], links: Sequence[Link]):
@@ -83,6 +89,15 @@ class Coupling:
                            for link in self.links]
         self._real = [link.type == "Real" for link in self.links]
         self._unknown = set(self._targets)  # targets whose inputs may differ from ``values``
+        self.feedthrough = [direct_inputs(slave.model_description) for slave in self.slaves]
+        graph = link_dependencies(self.links, self.feedthrough)
+        # the links fed by outputs that change in doStep only
+        self.stepped = [i for i, link in enumerate(self.links) if link.source is not None
+                        and link.source_variable not in self.feedthrough[link.source]]
+        # the exchange's stages: (the sources to read, the targets to write); one stage without feedthrough
+        self._stages = [(sorted({self.links[i].source for i in stage} - {None}),
+                         sorted({self.links[i].target for i in stage}))
+                        for stage in stages(self.links, graph)]
 
     def refs_including(self, slave: int, names: Sequence[str]):
         """Refs of ``slave`` that hold ``names``: for a source, its coupling refs extended by
@@ -154,8 +169,15 @@ class Coupling:
                 self.slaves[t].setValues(refs, [self.values[i] for i in const])
 
     def exchange(self) -> None:
-        """Read every source, write every input."""
-        self.write(self.read())
+        """Read every source, write every input; with direct feedthrough stage by stage, so that an
+        output of feedthrough is read after the inputs it depends on are written."""
+        if len(self._stages) <= 1:
+            self.write(self.read())
+            return
+        values = None
+        for sources, targets in self._stages:
+            values = self.read(sources, values)
+            self.write(values, targets)
 
     def update(self, target: int) -> bool:
         """Set the inputs of one slave from the freshest outputs; True if a value changed."""
@@ -308,8 +330,11 @@ class Algorithm:
     def _check_replay(self, t: float) -> None:
         expected = self._start_values
         replayed = self.coupling.read()
-        if replayed != expected:
-            i = next(i for i, (a, b) in enumerate(zip(replayed, expected)) if a != b)
+        # (an output of direct feedthrough follows the inputs of the last step replayed, not yet
+        # those of the step start: the outputs it depends on are compared instead)
+        differ = [i for i in self.coupling.stepped if replayed[i] != expected[i]]
+        if differ:
+            i = differ[0]
             link = self.coupling.links[i]
             source = self.slaves[link.source]
             raise SimulationError(
@@ -339,9 +364,15 @@ class Algorithm:
 
 
 class Jacobi(Algorithm):
-    """All FMUs step from the same inputs (those of the previous exchange)."""
+    """All FMUs step from the same inputs (those of the previous exchange); the exchange after the
+    step is staged by direct feedthrough (:meth:`Coupling.exchange`). An algebraic loop of
+    feedthrough is refused."""
 
     name = "jacobi"
+
+    def __init__(self, slaves, coupling, settings, *, rollback, order=None):
+        refuse_algebraic_loops(self.name, coupling.links, coupling.feedthrough, [s.name for s in slaves])
+        super().__init__(slaves, coupling, settings, rollback=rollback, order=order)
 
     def attempt(self, t, h):
         used = list(self.coupling.values)
@@ -351,9 +382,15 @@ class Jacobi(Algorithm):
 
 
 class GaussSeidel(Algorithm):
-    """FMUs step in ``order``; each first takes the freshest outputs."""
+    """FMUs step in ``order``; each first takes the freshest outputs. ``order`` must step an FMU
+    with direct feedthrough after the sources of its inputs (``simulation`` chooses such an order,
+    :func:`master.feedthrough.step_order`); an algebraic loop of feedthrough is refused."""
 
     name = "gauss-seidel"
+
+    def __init__(self, slaves, coupling, settings, *, rollback, order=None):
+        refuse_algebraic_loops(self.name, coupling.links, coupling.feedthrough, [s.name for s in slaves])
+        super().__init__(slaves, coupling, settings, rollback=rollback, order=order)
 
     def attempt(self, t, h):
         for i in self.order:

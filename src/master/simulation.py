@@ -19,6 +19,7 @@ from typing import Any, Callable, Sequence
 from .algorithms import ALGORITHMS, Coupling, Link, Rejected
 from .errors import (FMUError, SettingsError, SimulationError,
                      StepSizeError, UnknownParameterError)
+from .feedthrough import direct_inputs, refuse_algebraic_loops, step_order
 from .fmi2 import Slave, discard_cached
 from .results import Summary, as_sink
 from .signals import deferred, holding_signals
@@ -66,8 +67,7 @@ def _simulate(scenario: Scenario, stop_time, start_time, parameter_overrides, se
                       start_time=start, stop_time=stop, end_time=start)
     if sink is None:
         summary.results = sink_obj
-    order = ([list(scenario.components).index(n) for n in settings.order]
-             if settings.order else list(range(len(scenario.components))))
+    order = step_order_for_run(scenario, settings, links_for(scenario, system_values)[0])
     wall = _time.perf_counter()
     slaves: list[Slave] = []
     algorithm = None
@@ -146,6 +146,40 @@ def settings_for_run(scenario: Scenario, settings, start_time, stop_time):
                     f"'{comp.name}' (FMU '{comp.source}') does not declare canGetAndSetFMUstate",
                     element="master settings", name=comp.name)
     return chosen, start, stop
+
+
+def step_order_for_run(scenario: Scenario, settings: MasterSettings, links: Sequence[Link]) -> list[int]:
+    """The components' indices in the order they step (Gauss–Seidel, the sweeps of ``iterated``) and
+    initialization passes: ``order`` as given, else document order with every FMU of direct
+    feedthrough after the sources of its inputs (:func:`master.feedthrough.step_order`).
+
+    Gauss–Seidel needs that: a given order that steps an FMU before a source of its feedthrough,
+    or components that feed each other through feedthrough, are refused naming them, as is an
+    algebraic loop of feedthrough (:func:`master.feedthrough.refuse_algebraic_loops`) for an
+    algorithm that does not iterate."""
+    names = list(scenario.components)
+    given = [names.index(n) for n in settings.order] if settings.order else list(range(len(names)))
+    feedthrough = [direct_inputs(c.model_description) for c in scenario.components.values()]
+    if settings.algorithm != "iterated":
+        refuse_algebraic_loops(settings.algorithm, links, feedthrough, names)
+    try:
+        ordered = step_order(links, feedthrough, given, names)
+    except ValueError as err:
+        if settings.algorithm == "gauss-seidel":
+            raise SettingsError(f"{err}; use algorithm=\"iterated\"", element="master settings",
+                                name="order") from None
+        return given
+    if settings.order and settings.algorithm == "gauss-seidel":
+        position = {c: k for k, c in enumerate(given)}
+        for link in links:
+            if (link.source is not None and position[link.source] > position[link.target]
+                    and any(link.variable in inputs for inputs in feedthrough[link.target].values())):
+                raise SettingsError(
+                    f"order steps '{names[link.target]}' before '{names[link.source]}', which feeds "
+                    f"{link.target_name} that outputs of '{names[link.target]}' depend on directly (an "
+                    f"order that works: {', '.join(names[i] for i in ordered)})",
+                    element="master settings", name="order")
+    return given if settings.order else ordered
 
 
 def parameters_for_run(scenario: Scenario, overrides: dict[str, Any] | None):
