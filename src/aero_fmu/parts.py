@@ -95,7 +95,7 @@ def part_loads(p, multibody, working_height_m: float, air_speed_m_per_s: float, 
     # nose up: the leading side (+x with the knee leading) rises
     own_moment = q * area * p["head.moment_length_m"] * p["head.moment_coefficient"] * -flow[0]
     loads.update(head_force_x_N=float(head_force[0]), head_force_z_N=float(head_force[1]),
-                 head_moment_Nm=own_moment + _moment(offset, head_force))
+                 head_moment_Nm=float(own_moment) + _moment(offset, head_force))
 
     for part, start, end, body in TUBES:
         if part.endswith("guide_rod") and not p["guide_rods.included"]:
