@@ -106,6 +106,7 @@ def test_the_state_round_trips_through_its_fields(table_file):
     model = model_for(table_file)
     state = model.step(model.initial_state(inputs(), 0.0), inputs(speed=50.0, height=2.0), 0.0, 1e-3)
     assert model.state_from_fields(list(state)) == state
+    assert AerodynamicLoad._fields[:len(LOADS)] == LOADS              # the outputs are the state's first fields
     assert isinstance(model.state_from_fields(list(state)), AerodynamicLoad)
     with pytest.raises(ModelError, match="an aerodynamic state has 11 fields, got 3"):
         model.state_from_fields([1.0, 2.0, 3.0])

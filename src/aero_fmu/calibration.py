@@ -27,6 +27,8 @@ from pantograph_fmu.multibody.pantograph import build
 from .parts import LOADS, configuration_at, part_loads
 
 KMH = 1 / 3.6
+# calibration.free_factor -> the keyword of aero_fmu.parts.part_loads it sets
+FACTOR_KEYWORDS = {"head_lift": "head_lift_factor", "all_lift": "all_lift_factor"}
 
 
 class CalibrationError(ModelError, ValueError):
@@ -55,7 +57,7 @@ class Calibration:
 
     def factors(self) -> dict:
         """The keyword arguments of :func:`aero_fmu.parts.part_loads` for this calibration."""
-        return {"head_lift_factor": self.factor} if self.free_factor == "head_lift" else {"all_lift_factor": self.factor}
+        return {FACTOR_KEYWORDS[self.free_factor]: self.factor}
 
     def report(self) -> str:
         lines = [f"calibration ({self.free_factor}): factor {self.factor:.6f} on the prior, head lift coefficient "
@@ -93,9 +95,9 @@ def calibrate(p, multibody, contact: StaticContact | None = None) -> Calibration
     kind, leading = p["calibration.free_factor"], p["calibration.knee_leading"]
 
     def forces(factor: float) -> np.ndarray:
-        keyword = "head_lift_factor" if kind == "head_lift" else "all_lift_factor"
         return np.array([contact.force_N(part_loads(p, multibody, contact.height_m, v * KMH, leading,
-                                                    config=contact.config, **{keyword: factor})) for v in speeds])
+                                                    config=contact.config, **{FACTOR_KEYWORDS[kind]: factor}))
+                         for v in speeds])
 
     target = np.array(measured)
     factor, at_zero, at_one = 0.0, forces(0.0), forces(1.0)

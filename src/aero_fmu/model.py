@@ -46,9 +46,6 @@ class AerodynamicLoad(NamedTuple):
     time_s: float
 
 
-assert AerodynamicLoad._fields[:len(LOADS)] == LOADS
-
-
 def write_bundled_table(file) -> None:
     """The table of the default parameters (aerodynamic and multibody) into ``file``: what an FMU carries."""
     from pantograph_fmu.multibody.pantograph import default_parameters as multibody_parameters

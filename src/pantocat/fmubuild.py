@@ -11,7 +11,8 @@ For each model the slave script is staged under a module name no other FMU or bu
 uses (``pantocat_<model>_<bundle id>``), next to its bundle: the model package and
 ``modelkit`` (sources, parameter file, readme; their absolute imports of each other
 made relative, as the bundle imports them as subpackages of a package of its own),
-a manifest of their SHA-256 digests and the bundle id, a digest of all of it. pythonfmu builds the FMU from that; then
+files the model generates at build time (``ModelSpec.generated``: the Aerodynamics FMU's
+force table), a manifest of their SHA-256 digests and the bundle id, a digest of all of it. pythonfmu builds the FMU from that; then
 ``modelDescription.xml`` is rewritten with what pythonfmu leaves out: units and
 ``UnitDefinitions``, min/max of the parameters, the ``ModelStructure`` (Outputs
 with the inputs of their direct feedthrough, none for most, InitialUnknowns with
