@@ -190,3 +190,23 @@ def test_python_dash_m_runs_the_cli():
 def test_docstring_examples():
     failures, tried = doctest.testmod(pantocat.cli)
     assert tried > 0 and failures == 0
+
+
+def test_em_table_writes_the_table_the_fmu_reads(tmp_path, capsys):
+    from em_fmu.model import ElectromagneticModel
+    from em_fmu.parameters import default_parameters
+    from em_fmu.table import read_table
+
+    coarse = {"table.working_height_step_m": 0.35, "table.lateral_position_step_m": 0.15}
+    out = tmp_path / "em_table.csv"
+    assert main(["em", "table", "--out", str(out), *[f"--set={k}={v}" for k, v in coarse.items()]]) == 0
+    assert str(out) in capsys.readouterr().out
+    table = read_table(out)
+    assert table.force_N_per_A2.shape == (5, 7)
+    ElectromagneticModel.from_parameters(default_parameters().with_overrides(coarse), None, out)  # accepted
+    with pytest.raises(ValueError, match="table.working_height_step_m = 0.35, the parameters give 0.1"):
+        ElectromagneticModel.from_parameters(default_parameters(), None, out)
+    assert main(["em", "table", "--out", str(out), "--set", "head.strip_count=3"]) == 2
+    assert "head.strip_count" in one_line_error(capsys)
+    assert main(["em", "table", "--out", str(tmp_path / "nowhere" / "t.csv")]) == 2
+    assert "nowhere does not exist" in one_line_error(capsys)

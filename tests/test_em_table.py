@@ -8,7 +8,7 @@ import pytest
 from em_fmu.current_paths import CurrentPath
 from em_fmu.model import ElectromagneticModel
 from em_fmu.parameters import default_parameters
-from em_fmu.table import TableError, build_table, read_table, write_table
+from em_fmu.table import TableError, build_table, read_table, table_parameters, write_table
 from modelkit.errors import ModelError
 
 
@@ -29,10 +29,12 @@ def table_file(table, params, tmp_path_factory):
     return file
 
 
-def test_round_trip_is_exact(table, table_file):
+def test_round_trip_is_exact(table, table_file, params):
     back = read_table(table_file)
     for field in dataclasses.fields(table):
-        np.testing.assert_array_equal(getattr(back, field.name), getattr(table, field.name))
+        if field.name != "built_with":
+            np.testing.assert_array_equal(getattr(back, field.name), getattr(table, field.name))
+    assert {name: value for name, (_row, value) in back.built_with.items()} == table_parameters(params)
     header = table_file.read_text().splitlines()[:6]
     assert any("[N/A^2]" in line for line in header) and any("fingerprint" in line for line in header)
 
@@ -101,9 +103,8 @@ class Log:
 
 def test_model_scales_the_table_with_the_current_squared(params, table_file):
     p = params.with_overrides({"current.use_current_input": True})
-    with pytest.raises(TableError, match="built from other parameters"):
-        ElectromagneticModel.from_parameters(p, Log(), table_file)   # the fingerprint holds every value
-    model = ElectromagneticModel(read_table(table_file), p, Log())
+    # the table holds the loads per A2: where the current comes from and how large it is do not matter
+    model = ElectromagneticModel.from_parameters(p, Log(), table_file)
     inputs = {"working_height_m": 1.7, "lateral_position_m": 0.2, "train_current_A": 1000.0}
     state = model.initial_state(inputs, t=0.0)
     tripled = model.step(state, {**inputs, "train_current_A": 3000.0}, t=0.0, h=1e-3)
@@ -113,6 +114,25 @@ def test_model_scales_the_table_with_the_current_squared(params, table_file):
     assert state.head_force_N > 0 and state.head_rolling_moment_Nm > 0
     with pytest.raises(ModelError, match="train_current_A = nan"):
         model.step(state, {**inputs, "train_current_A": float("nan")}, t=0.0, h=1e-3)
+
+
+def test_a_table_built_from_other_parameters_is_refused_naming_the_row(params, table_file, tmp_path):
+    other = params.with_overrides({"head.strip_count": 1})
+    rows = table_file.read_text().splitlines()
+    row = 1 + next(k for k, line in enumerate(rows) if line.startswith("# parameter head.strip_count = "))
+    with pytest.raises(TableError, match=rf"{table_file}, row {row}: the force table was built with "
+                                         r"head.strip_count = 2, the parameters give 1: rebuild it"):
+        ElectromagneticModel.from_parameters(other, Log(), table_file)
+    forged = tmp_path / "forged.csv"  # a listed value changed by hand: the fingerprint no longer matches
+    forged.write_text(table_file.read_text().replace("# parameter head.strip_count = 2",
+                                                     "# parameter head.strip_count = 1"))
+    with pytest.raises(TableError, match="fingerprint .* is not that of the parameter values it lists"):
+        ElectromagneticModel.from_parameters(other, Log(), forged)
+    broken = tmp_path / "broken.csv"
+    broken.write_text(table_file.read_text().replace("# parameter head.strip_count = 2",
+                                                     "# parameter head.strip_count = two"))
+    with pytest.raises(TableError, match=rf"{broken}, row {row}: expected '# parameter NAME = VALUE'"):
+        read_table(broken)
 
 
 def test_model_protocol_state_is_a_value_with_direct_feedthrough(params, table_file):
@@ -126,6 +146,9 @@ def test_model_protocol_state_is_a_value_with_direct_feedthrough(params, table_f
     assert state.head_rolling_moment_Nm < 0 and moved.time_s == 1e-3
     assert model.state_from_fields(list(moved)) == moved
     assert model.outputs(model.step(state, inputs, 0.0, 1e-3)) == model.outputs(state)
+    # new inputs at the same time: the outputs of a step to there, the time unchanged
+    followed = model.with_inputs(state, {**inputs, "lateral_position_m": 0.1}, t=0.0)
+    assert model.outputs(followed) == model.outputs(moved) and followed.time_s == 0.0
     assert list(model.outputs(state)) == ["head_force_N", "head_rolling_moment_Nm", "frame_force_N"]
     model.step(state, {**inputs, "working_height_m": 2.9}, t=0.0, h=1e-3)
     assert "outside the force table" in log.warnings["em_table_range"]

@@ -3,5 +3,6 @@ path (contact wire, head, arms) and the Lorentz force on the head, per ampere sq
 
 ``biot_savart`` is the field and force kernel, ``current_paths`` the pantograph–catenary
 current path from ``parameters.toml``, ``table`` the force table and ``model`` the
-``modelkit.model`` protocol class. Plain numpy code; the FMU slave comes later.
+``modelkit.model`` protocol class. Plain numpy code; ``fmu/`` holds the Electromagnetics FMU's
+variable table.
 """

@@ -23,7 +23,6 @@ functions here take I = 1 A and return N/A² and N·m/A².
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 
@@ -32,6 +31,7 @@ from pantograph_fmu.multibody.pantograph import configuration, lower_arm_angle_f
 from pantograph_fmu.multibody.pantograph import default_parameters as multibody_parameters
 
 from .biot_savart import flux_density_T, piece_forces_N
+from .table import PantographLoad
 
 
 BODIES = ("wire", "contact", "head", "frame")
@@ -51,15 +51,6 @@ class Segments:
     @property
     def on_head(self) -> np.ndarray:
         return self.body == "head"
-
-
-class PantographLoad(NamedTuple):
-    """The electromagnetic load per A² of train current: on the head (vertical force, up positive, and
-    rolling moment about +x, lifting the +y side), and on the frame as the vertical force at the head
-    support that does the same virtual work as the forces on the shunts, head support and arms."""
-    head_force_N_per_A2: float
-    head_moment_Nm_per_A2: float
-    frame_force_N_per_A2: float
 
 
 def half_shares(lateral_position_m, support_half_span_m, strip_resistance_ohm_per_m, support_resistance_ohm):

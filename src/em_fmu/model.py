@@ -23,7 +23,7 @@ from typing import NamedTuple
 from modelkit.errors import ModelError
 from modelkit.model import finite_input
 
-from .table import ForceTable, TableError, build_table, parameter_fingerprint, read_table
+from .table import ForceTable, build_table, read_table
 
 INPUTS = ("working_height_m", "lateral_position_m", "train_current_A")
 OUTPUTS = ("head_force_N", "head_rolling_moment_Nm", "frame_force_N")
@@ -52,10 +52,7 @@ class ElectromagneticModel:
         if table_file is None:
             return cls(build_table(p), p, log)
         table = read_table(table_file)
-        if table.fingerprint != parameter_fingerprint(p):
-            raise TableError(f"{table_file}: the force table was built from other parameters (fingerprint "
-                             f"{table.fingerprint or 'missing'}, these parameters give {parameter_fingerprint(p)}): "
-                             f"rebuild it (pantocat em table)")
+        table.check_built_from(p, table_file)
         return cls(table, p, log)
 
     def current_A(self, inputs) -> float:
@@ -81,6 +78,10 @@ class ElectromagneticModel:
     def step(self, state: ElectromagneticLoad, inputs, t: float, h: float) -> ElectromagneticLoad:
         """The load at the end of the step, from the inputs there (no memory: direct feedthrough)."""
         return self.load(inputs, t + h)
+
+    def with_inputs(self, state: ElectromagneticLoad, inputs, t: float) -> ElectromagneticLoad:
+        """The load at ``t`` for inputs set since ``state`` (direct feedthrough)."""
+        return self.load(inputs, t)
 
     def outputs(self, state: ElectromagneticLoad) -> dict:
         return {name: float(getattr(state, name)) for name in OUTPUTS}

@@ -22,23 +22,40 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy.interpolate import RectBivariateSpline
 
 from modelkit.errors import ModelError
 
-from .current_paths import CurrentPath, PantographLoad
-
 COLUMNS = ("working_height_m", "lateral_position_m", "vertical_force_N_per_A2", "rolling_moment_Nm_per_A2",
            "frame_force_N_per_A2")
 TITLE = "# em_fmu force table: electromagnetic load on the pantograph head per ampere squared of train current"
 
 
+# The parameters a table per A² does not depend on (how large the current is, where it comes from).
+NOT_IN_TABLE = ("current.rated_current_A", "current.use_current_input")
+
+
 class TableError(ModelError, ValueError):
     """A force table that cannot be used; the message names the file and the row."""
+
+
+class PantographLoad(NamedTuple):
+    """The electromagnetic load per A² of train current: on the head (vertical force, up positive, and
+    rolling moment about +x, lifting the +y side), and on the frame as the vertical force at the head
+    support that does the same virtual work as the forces on the shunts, head support and arms."""
+    head_force_N_per_A2: float
+    head_moment_Nm_per_A2: float
+    frame_force_N_per_A2: float
+
+
+def table_parameters(p) -> dict:
+    """The parameter values a table is built from: all but ``NOT_IN_TABLE``."""
+    return {name: value for name, value in p.as_dict().items() if name not in NOT_IN_TABLE}
 
 
 def parameter_fingerprint(p) -> str:
@@ -48,8 +65,10 @@ def parameter_fingerprint(p) -> str:
     >>> p = default_parameters()
     >>> parameter_fingerprint(p) == parameter_fingerprint(p.copy()), len(parameter_fingerprint(p))
     (True, 16)
+    >>> parameter_fingerprint(p) == parameter_fingerprint(p.with_overrides({"current.rated_current_A": 2e3}))
+    True
     """
-    return hashlib.sha256(json.dumps(p.as_dict(), sort_keys=True).encode()).hexdigest()[:16]
+    return hashlib.sha256(json.dumps(table_parameters(p), sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _axis(lowest: float, highest: float, step: float) -> np.ndarray:
@@ -67,13 +86,32 @@ class ForceTable:
     moment_Nm_per_A2: np.ndarray
     frame_force_N_per_A2: np.ndarray
     fingerprint: str = ""
+    built_with: dict = field(default_factory=dict)  # (read from a file) parameter -> (row, value)
 
     def interpolator(self) -> "TableInterpolator":
         return TableInterpolator(self)
 
+    def check_built_from(self, p, file) -> None:
+        """Refuse the table (read from ``file``) unless it was built from the values of ``p``,
+        naming the row and the parameter that differs."""
+        for name, value in table_parameters(p).items():
+            if name not in self.built_with:
+                raise TableError(f"{file}: the force table does not say which {name} it was built with (no "
+                                 f"'# parameter {name} = ...' line): rebuild it (pantocat em table)")
+            row, built = self.built_with[name]
+            if built != value:
+                raise TableError(f"{file}, row {row}: the force table was built with {name} = {built!r}, the "
+                                 f"parameters give {value!r}: rebuild it (pantocat em table)")
+        if self.fingerprint != parameter_fingerprint(p):
+            raise TableError(f"{file}: the force table's fingerprint {self.fingerprint or '(missing)'} is not that "
+                             f"of the parameter values it lists ({parameter_fingerprint(p)}): rebuild it "
+                             f"(pantocat em table)")
+
 
 def build_table(p, multibody=None, catenary=None) -> ForceTable:
     """The table over the grid of ``p["table.*"]`` from the current path's model (CLI: ``pantocat em table``)."""
+    from .current_paths import CurrentPath  # (the catenary's and the multibody's packages: to build only)
+
     path = CurrentPath.from_parameters(p, multibody, catenary)
     heights = _axis(p["table.lowest_working_height_m"], p["table.highest_working_height_m"], p["table.working_height_step_m"])
     widest = p["table.largest_lateral_position_m"]
@@ -92,7 +130,7 @@ def write_table(table: ForceTable, file, p) -> None:
              "# built by em_fmu.table.build_table from em_fmu/parameters.toml (the arms' geometry from "
              "pantograph_fmu/multibody_parameters.toml, the stagger from catenary_fmu/parameters.toml)",
              f"# parameter fingerprint: {table.fingerprint}"]
-    lines += [f"# parameter {name} = {json.dumps(value)}" for name, value in sorted(p.as_dict().items())]
+    lines += [f"# parameter {name} = {json.dumps(value)}" for name, value in sorted(table_parameters(p).items())]
     lines.append(",".join(COLUMNS))
     for i, height in enumerate(table.working_heights_m):
         for j, lateral in enumerate(table.lateral_positions_m):
@@ -111,11 +149,20 @@ def read_table(file) -> ForceTable:
     lines = text.splitlines()
     if not lines or lines[0] != TITLE:
         raise TableError(f"{file}, row 1: not an em_fmu force table (the first line must be '{TITLE}')")
-    fingerprint, rows, header_seen = "", [], False
+    fingerprint, rows, header_seen, built_with = "", [], False, {}
     for number, line in enumerate(lines, start=1):
         if line.startswith("#"):
             if line.startswith("# parameter fingerprint:"):
                 fingerprint = line.split(":", 1)[1].strip()
+            elif line.startswith("# parameter "):
+                name, equals, value = line[len("# parameter "):].partition(" = ")
+                try:
+                    built_with[name] = (number, json.loads(value))
+                except ValueError:
+                    equals = ""
+                if not equals:
+                    raise TableError(f"{file}, row {number}: expected '# parameter NAME = VALUE' (VALUE in JSON), "
+                                     f"got '{line}'") from None
             continue
         if not header_seen:
             if tuple(c.strip() for c in line.split(",")) != COLUMNS:
@@ -149,7 +196,16 @@ def read_table(file) -> ForceTable:
         raise TableError(f"{file}: {len(rows)} rows, a full grid of {heights.size} x {lateral.size} needs "
                          f"{heights.size * lateral.size}")
     shape = (heights.size, lateral.size)
-    return ForceTable(heights, lateral, *(data[:, k].reshape(shape) for k in (2, 3, 4)), fingerprint)
+    return ForceTable(heights, lateral, *(data[:, k].reshape(shape) for k in (2, 3, 4)), fingerprint, built_with)
+
+
+def write_default_table(file) -> None:
+    """Build the table from the parameter file's defaults and write it to ``file`` (what ``pantocat.fmubuild``
+    puts into the Electromagnetics FMU; ``pantocat em table`` with no ``--set``)."""
+    from .parameters import default_parameters
+
+    p = default_parameters()
+    write_table(build_table(p), file, p)
 
 
 class TableInterpolator:

@@ -111,6 +111,9 @@ class ModelSlave(Fmi2Slave):
 
     - ``PARAMETER_FILE`` (relative to the bundle): every entry becomes an FMI parameter;
     - ``MODEL``: ``"package.module:Class"`` in the bundle, the model;
+    - ``MODEL_FILES`` (optional): ``{keyword: file in the bundle}``, passed to the model's
+      ``from_parameters`` as paths (a force table built with the FMU, see ``ModelSpec.generated``
+      in ``pantocat.fmubuild``);
     - ``VARIABLES``: the :class:`Input`, :class:`Output` and :class:`CalculatedParameter`
       declarations, in value-reference order (the parameters follow them);
     - ``LIMITS`` (``{parameter: (largest value, why)}``) for what the interface bounds, and
@@ -126,6 +129,7 @@ class ModelSlave(Fmi2Slave):
 
     PARAMETER_FILE: str = ""
     MODEL: str = ""
+    MODEL_FILES: dict[str, str] = {}
     VARIABLES: tuple = ()
     LIMITS: dict[str, tuple[float, str]] = {}
     DYNAMIC_PARAMETERS: frozenset[str] = frozenset()
@@ -575,7 +579,8 @@ class ModelSlave(Fmi2Slave):
             direct = [name for name, inputs in self.direct_dependencies.items() if inputs]
             raise SlaveError(f"{self.MODEL}: the outputs {', '.join(direct)} are declared with direct feedthrough, "
                              f"but the model has no with_inputs(state, inputs, t) (see modelkit.model)")
-        model = model_class.from_parameters(p, self)
+        files = {keyword: Path(self.bundle.root) / rel for keyword, rel in self.MODEL_FILES.items()}
+        model = model_class.from_parameters(p, self, **files)
         self.info(f"{type(self).__name__}: model built from bundle {self.bundle.id} at {self.bundle.root}")
         return model
 

@@ -4,15 +4,17 @@
 ('N', 'm', 'tension')
 >>> unit_of("track.psd_cutoff_rad_per_m"), unit_of("track.psd_A_m_rad"), unit_of("head_moment_Nm")
 ('rad/m', 'm.rad', 'N.m')
+>>> unit_of("train_current_A"), unit_of("head.strip_resistance_ohm_per_m"), unit_of("head.support_resistance_ohm")
+('A', 'Ohm/m', 'Ohm')
 """
 from __future__ import annotations
 
 # Unit from the suffix of a name (the parameter files' convention); longest suffix first.
 _UNIT_SUFFIXES = (
-    ("_kg_per_m", "kg/m"), ("_Ns_per_m", "N.s/m"), ("_N_per_m", "N/m"), ("_m_per_s", "m/s"),
+    ("_ohm_per_m", "Ohm/m"), ("_kg_per_m", "kg/m"), ("_Ns_per_m", "N.s/m"), ("_N_per_m", "N/m"), ("_m_per_s", "m/s"),
     ("_rad_per_m", "rad/m"), ("_per_s", "1/s"), ("_Nm2", "N.m2"), ("_kgm2", "kg.m2"), ("_kmh", "km/h"),
     ("_m_rad", "m.rad"), ("_rad", "rad"), ("_deg", "deg"), ("_kg", "kg"), ("_Nm", "N.m"),
-    ("_N", "N"), ("_m", "m"), ("_s", "s"),
+    ("_ohm", "Ohm"), ("_N", "N"), ("_m", "m"), ("_s", "s"), ("_A", "A"),
 )
 # FMI 2.0 UnitDefinitions: SI base-unit exponents (and factor) of every unit used.
 UNIT_DEFINITIONS = {
@@ -33,6 +35,9 @@ UNIT_DEFINITIONS = {
     "m.rad": {"m": 1, "rad": 1},
     "N.m": {"kg": 1, "m": 2, "s": -2},
     "kg.m2": {"kg": 1, "m": 2},
+    "A": {"A": 1},
+    "Ohm": {"kg": 1, "m": 2, "s": -3, "A": -2},
+    "Ohm/m": {"kg": 1, "m": 1, "s": -3, "A": -2},
 }
 
 

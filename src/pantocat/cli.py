@@ -5,6 +5,7 @@
     pantocat validate en50318 [--speed KMH ...] [--json FILE] [--out DIR] [--overwrite] [--set NAME=VALUE ...]
                  [--via fmu]
     pantocat catenary presag [--json FILE] [--set NAME=VALUE ...]
+    pantocat em table --out FILE.csv [--set NAME=VALUE ...]
     pantocat study sensitivity [--speed KMH ...] [--json FILE] [--markdown FILE] [--set NAME=VALUE ...]
 
 ``--set`` names carry the model as a prefix: ``catenary.contact_wire.tension_N=18000``,
@@ -168,6 +169,29 @@ def run_catenary_presag(args) -> int:
     return EXIT_DONE
 
 
+def run_em_table(args) -> int:
+    """The electromagnetic force table (per A², over working height and lateral position) as CSV: what
+    ``make fmus`` puts into the Electromagnetics FMU (``--set``: names of em_fmu/parameters.toml)."""
+    from em_fmu.parameters import default_parameters
+    from em_fmu.table import build_table, write_table
+
+    if not args.out.parent.is_dir():
+        raise UsageError(f"--out {args.out}: the folder {args.out.parent} does not exist")
+    params = default_parameters()
+    for text in args.set:
+        name, value = parse_assignment(text)
+        params.override(name, value)
+    table = build_table(params)
+    try:
+        write_table(table, args.out, params)
+    except OSError as err:
+        raise UsageError(f"--out {args.out}: cannot write ({err.strerror})") from None
+    heights, lateral = table.working_heights_m, table.lateral_positions_m
+    print(f"{args.out}: {heights.size} working heights ({heights[0]:g}-{heights[-1]:g} m) x {lateral.size} lateral "
+          f"positions ({lateral[0]:g}-{lateral[-1]:g} m), parameter fingerprint {table.fingerprint}")
+    return EXIT_DONE
+
+
 def run_scenario_command(args) -> int:
     overrides = {}
     for text in args.set:
@@ -305,6 +329,16 @@ def build_parser() -> argparse.ArgumentParser:
     presag.add_argument("--json", type=Path, metavar="FILE", help="write the dropper lengths as JSON")
     add_set(presag)
     presag.set_defaults(handler=run_catenary_presag)
+
+    em = commands.add_parser("em", help="the electromagnetic force on the pantograph")
+    em_commands = em.add_subparsers(dest="em_command", required=True, metavar="COMMAND")
+    em_table = em_commands.add_parser("table", help="the force table per ampere squared (CSV) that the "
+                                                    "Electromagnetics FMU carries")
+    em_table.add_argument("--out", type=Path, required=True, metavar="FILE.csv", help="where to write the table")
+    em_table.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                          help="override a parameter of em_fmu/parameters.toml, e.g. head.strip_count=1 "
+                               "(repeatable)")
+    em_table.set_defaults(handler=run_em_table)
 
     study = commands.add_parser("study", help="parameter studies with the standalone model")
     studies = study.add_subparsers(dest="study", required=True, metavar="STUDY")

@@ -1,6 +1,6 @@
 """Build the pantocat FMUs (FMI 2.0 co-simulation, pythonfmu) and complete their model descriptions.
 
-    python -m pantocat.fmubuild --out fmus               # Catenary, Pantograph, PantographVehicle (make fmus)
+    python -m pantocat.fmubuild --out fmus               # every model of MODELS (make fmus)
     python -m pantocat.fmubuild --out fmus Pantograph    # one of them
 
 With every model built, the shipped scenarios (``scenarios/*.ssd``) are also packed
@@ -11,7 +11,8 @@ For each model the slave script is staged under a module name no other FMU or bu
 uses (``pantocat_<model>_<bundle id>``), next to its bundle: the model package and
 ``modelkit`` (sources, parameter file, readme; their absolute imports of each other
 made relative, as the bundle imports them as subpackages of a package of its own),
-a manifest of their SHA-256 digests and the bundle id, a digest of all of it. pythonfmu builds the FMU from that; then
+files the model makes for it at the build (``ModelSpec.generated``: the electromagnetic force table), a
+manifest of their SHA-256 digests and the bundle id, a digest of all of it. pythonfmu builds the FMU from that; then
 ``modelDescription.xml`` is rewritten with what pythonfmu leaves out: units and
 ``UnitDefinitions``, min/max of the parameters, the ``ModelStructure`` (Outputs
 with the inputs of their direct feedthrough, none for most, InitialUnknowns with
@@ -62,6 +63,8 @@ class ModelSpec:
     requirements: tuple[str, ...]  # their distributions, for resources/requirements.txt
     readme: str                    # FMU documentation, relative to root
     root: Path = SRC               # where the model package, slave script and readme are
+    # files made for the bundle at each build: (path in the bundle, "module:function" writing it to a path)
+    generated: tuple[tuple[str, str], ...] = ()
 
 
 # Bundled into every FMU with the model's own packages: the models' framework and the FMU runtime.
@@ -76,6 +79,10 @@ MODELS = {
     "PantographVehicle": ModelSpec("PantographVehicle", "pantograph_fmu/fmu/pantograph_vehicle_slave.py",
                                    ("pantograph_fmu",), ("numpy", "scipy.optimize", "numba"),
                                    ("numpy", "scipy", "numba"), "pantograph_fmu/fmu/PantographVehicle.md"),
+    # the force table is built from the parameter file at every build (pantocat em table does the same)
+    "Electromagnetics": ModelSpec("Electromagnetics", "em_fmu/fmu/electromagnetics_slave.py", ("em_fmu",),
+                                  ("numpy", "scipy.interpolate"), ("numpy", "scipy"), "em_fmu/fmu/README.md",
+                                  generated=(("em_fmu/force_table.csv", "em_fmu.table:write_default_table"),)),
 }
 
 
@@ -181,6 +188,16 @@ def stage(spec: ModelSpec, workdir: Path) -> tuple[Path, dict]:
                 shutil.copy2(path, target)
             manifest[rel] = hashlib.sha256(target.read_bytes()).hexdigest()
             os.utime(target, ns=(SOURCE_MTIME_NS, SOURCE_MTIME_NS))
+    for rel, writer in spec.generated:
+        module, _, function = writer.partition(":")
+        target = bundle / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            getattr(importlib.import_module(module), function)(target)
+        except Exception as err:
+            raise BuildError(f"{spec.name}: making {rel} with {writer} failed: {type(err).__name__}: {err}") from None
+        manifest[rel] = hashlib.sha256(target.read_bytes()).hexdigest()
+        os.utime(target, ns=(SOURCE_MTIME_NS, SOURCE_MTIME_NS))
     template = (spec.root / spec.slave).read_text(encoding="utf-8")
     version = pantocat_version()
     identity = json.dumps({"model": spec.name, "manifest": manifest, "version": version,
