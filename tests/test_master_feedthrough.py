@@ -42,14 +42,15 @@ def _gain(name, toys, folder, k, b):
             "bindings": [{"values": {"gain.factor": ("Real", k), "gain.offset_m": ("Real", b)}}]}
 
 
-def lag_loop_ssd(folder, toys, settings=None):
+def lag_loop_ssd(folder, toys, settings=None, extra_components=(), extra_connections=()):
     """L.value -> G1 -> G2 -> L.target, the gains listed first (the order must put them after L)."""
     components = [_gain(name, toys, folder, *GAINS[name]) for name in ("G2", "G1")]
     components.append({"name": "L", "source": rel(toys["Lag"], folder), "connectors": LAG_CONNECTORS,
                        "bindings": [{"values": {"lag.time_constant_s": ("Real", TAU),
                                                 "initial.value_m": ("Real", X0)}}]})
     connections = [("L.value_m", "G1.input_m"), ("G1.output_m", "G2.input_m"), ("G2.output_m", "L.target_m")]
-    return write_ssd(folder / "lag_loop.ssd", components, connections,
+    return write_ssd(folder / "lag_loop.ssd", components + list(extra_components),
+                     connections + list(extra_connections),
                      settings={"stepSize": str(H), **(settings or {})}, stop=STOP)
 
 
@@ -97,6 +98,26 @@ def test_iteration_at_frozen_time_converges_to_the_implicit_coupling(toys, tmp_p
         expected.append((expected[-1] * e + b * (1 - e)) / (1 - k * (1 - e)))
     assert np.allclose(x, expected, rtol=1e-10, atol=1e-12)
     assert summary.to_dict()["iterations_per_step"]["max"] > 1  # it did iterate
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_a_replay_from_an_older_checkpoint_gives_the_same_run(toys, tmp_path_factory, algorithm):
+    """A step limiter fed by the gains' output refuses long steps for a while: each rejected step
+    rolls back to a checkpoint up to 4 steps old and replays the steps since; the gains' outputs
+    then follow the replayed inputs (not yet the step start's), which the replay's check allows."""
+    from master_fmus import LIMITER, build_fmus
+
+    folder = tmp_path_factory.mktemp("replay")
+    limiter = build_fmus(folder / "fmus")["PcmStepLimiter"]
+    step_limiter = {"name": "S", "source": rel(limiter, folder), "connectors": LIMITER,
+                    "bindings": [{"values": {"max_step": ("Real", 0.02), "refuse_from": ("Real", 0.4),
+                                             "refuse_until": ("Real", 0.6)}}]}
+    path = lag_loop_ssd(folder, toys, extra_components=[step_limiter], extra_connections=[("G2.output_m", "S.u")])
+    runs = [run(path, algorithm=algorithm, checkpoint_interval=interval, outputs=("*_m", "S.y"))
+            for interval in (1, 4)]
+    (every, rows), (sparse, sparse_rows) = runs
+    assert every.rejected_steps == sparse.rejected_steps > 0 and sparse.replayed_steps > 0
+    assert sparse_rows.rows == rows.rows  # bit-identical
 
 
 def test_gauss_seidel_steps_an_fmu_after_the_sources_of_its_feedthrough(toys, tmp_path):
