@@ -5,9 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import textwrap
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -170,32 +168,51 @@ def test_a_non_finite_input_is_refused_with_its_name(running):
     assert any("working_height_m = nan is not a finite number" in m for m in running.errors())
 
 
-def test_a_table_that_does_not_parse_is_refused_with_file_and_row(fmu_path, tmp_path):
-    """The FMU, extracted and its table damaged in row 60, imported in place: the host's log names both."""
-    folder = tmp_path / "extracted"
-    with zipfile.ZipFile(fmu_path) as zf:
-        zf.extractall(folder)
-    table = folder / TABLE
-    lines = table.read_text().splitlines()
-    fields = lines[59].split(",")
-    lines[59] = ",".join([fields[0], "oops", *fields[2:]])
-    table.write_text("\n".join(lines) + "\n")
-    script = textwrap.dedent(f"""
-        import sys
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from fmpy import read_model_description
-        from fmpy.fmi1 import FMICallException
-        from test_fmus import Instance
-        fmus = {{"Aerodynamics": ({str(fmu_path)!r}, {str(folder)!r}, read_model_description({str(fmu_path)!r}))}}
-        inst = Instance(fmus, "Aerodynamics", name="damaged")
-        inst.initialize({{}})
-        try:
-            inst.fmu.exitInitializationMode()
-        except FMICallException as err:
-            print("refused", err.status)
-        print("\\n".join(inst.errors()))
-    """)
-    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+# What a host without pantocat sees: the FMU run by fmpy in a fresh interpreter in which the project's
+# other model packages cannot be imported (the FMU carries aero_fmu, modelkit and fmuruntime only).
+ISOLATED_RUN = """
+import sys
+for name in ("pantograph_fmu", "catenary_fmu", "em_fmu", "aero_fmu", "pantocat"):
+    sys.modules[name] = None
+from fmpy import simulate_fmu
+from fmpy.fmi1 import FMICallException
+messages = []
+def logger(env, instance, status, category, message):
+    messages.append(message.decode())
+try:
+    result = simulate_fmu(sys.argv[1], stop_time=0.003, step_size=0.001, output_interval=0.001, logger=logger,
+                          debug_logging=True, start_values={"speed_m_per_s": 44.0, "working_height_m": 1.7})
+    print("head_force_z_N", result["head_force_z_N"][-1])
+except FMICallException as err:
+    print("refused", err.status)
+print("\\n".join(messages))
+"""
+
+
+def run_isolated(fmu_or_folder) -> str:
+    run = subprocess.run([sys.executable, "-c", ISOLATED_RUN, str(fmu_or_folder)], capture_output=True, text=True,
                          env={**os.environ, "PANTOCAT_FMU_CACHE": "off"})
-    assert "refused" in run.stdout, run.stdout + run.stderr
-    assert f"aerodynamics_table.csv, row 60: not a number in '0,oops" in run.stdout + run.stderr
+    return run.stdout + run.stderr
+
+
+def test_the_fmu_runs_without_the_projects_other_packages(fmu_path, model):
+    out = run_isolated(fmu_path)
+    expected = model.outputs(model.initial_state(inputs(44.0), 0.0))["head_force_z_N"]
+    assert f"head_force_z_N {expected!r}" in out, out
+
+
+def test_a_table_that_does_not_parse_is_refused_with_file_and_row(fmu_path, tmp_path):
+    """The FMU, its table damaged in row 60 (repacked), in a fresh host: the log names the file and the row."""
+    damaged = tmp_path / "Aerodynamics.fmu"
+    with zipfile.ZipFile(fmu_path) as zin, zipfile.ZipFile(damaged, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == TABLE:
+                lines = data.decode().splitlines()
+                fields = lines[59].split(",")
+                lines[59] = ",".join([fields[0], "oops", *fields[2:]])
+                data = ("\n".join(lines) + "\n").encode()
+            zout.writestr(item, data)
+    out = run_isolated(damaged)
+    assert "refused" in out, out
+    assert "aerodynamics_table.csv, row 60: not a number in '0,oops" in out, out

@@ -27,8 +27,6 @@ from .parts import LOADS
 from .table import ForceTable, TableError, build_table, parameter_fingerprint, read_table
 
 INPUTS = ("speed_m_per_s", "head_wind_speed_m_per_s", "working_height_m")
-# where an FMU's build puts the table (pantocat.fmubuild writes it into the bundle's copy of this package)
-TABLE_FILE = Path(__file__).with_name("aerodynamics_table.csv")
 
 
 class AerodynamicLoad(NamedTuple):
@@ -46,17 +44,6 @@ class AerodynamicLoad(NamedTuple):
     time_s: float
 
 
-def write_bundled_table(file) -> None:
-    """The table of the default parameters (aerodynamic and multibody) into ``file``: what an FMU carries."""
-    from pantograph_fmu.multibody.pantograph import default_parameters as multibody_parameters
-
-    from .parameters import default_parameters
-    from .table import write_table
-
-    p = default_parameters()
-    write_table(build_table(p, multibody_parameters()), file, p)
-
-
 class AerodynamicModel:
     """The force table's interpolation at the air speed and working height, scaled by ``operation.*``."""
 
@@ -69,13 +56,12 @@ class AerodynamicModel:
 
     @classmethod
     def from_parameters(cls, p, log, table_file: str | Path | None = None) -> "AerodynamicModel":
-        """The model on the table in ``table_file`` (default: the FMU's bundled table), which must have been
-        built from these parameters; without a file and outside an FMU the table is built now (a few seconds,
-        on the multibody pantograph's default parameters)."""
-        if table_file is None and not TABLE_FILE.is_file():
+        """The model on the table in ``table_file`` (the FMU's, ``aero_fmu/aerodynamics_table.csv`` in its
+        bundle), which must have been built from these parameters; without a file the table is built now
+        (about a second, on the multibody pantograph's default parameters)."""
+        if table_file is None:
             from pantograph_fmu.multibody.pantograph import default_parameters as multibody_parameters
             return cls(build_table(p, multibody_parameters()), p, log)
-        table_file = TABLE_FILE if table_file is None else table_file
         table = read_table(table_file)
         if table.fingerprint != parameter_fingerprint(p):
             raise TableError(f"{table_file}: the force table was built from other parameters (fingerprint "

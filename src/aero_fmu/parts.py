@@ -25,8 +25,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from pantograph_fmu.multibody.pantograph import configuration, lower_arm_angle_for_height
-
 LOADS = ("head_force_x_N", "head_force_z_N", "head_moment_Nm", "upper_arm_force_x_N", "upper_arm_force_z_N",
          "upper_arm_moment_Nm", "lower_arm_force_x_N", "lower_arm_force_z_N", "lower_arm_moment_Nm")
 # the cylinders: (part, its joints from, to, the body that carries it)
@@ -70,6 +68,9 @@ def _moment(offset, force) -> float:
 
 def configuration_at(multibody, working_height_m: float) -> dict:
     """The closed-form configuration of the multibody pantograph with its contact strip at ``working_height_m``."""
+    # imported here: only building a table needs the multibody pantograph (the FMU carries aero_fmu alone)
+    from pantograph_fmu.multibody.pantograph import configuration, lower_arm_angle_for_height
+
     return configuration(multibody, lower_arm_angle_for_height(multibody, working_height_m))
 
 

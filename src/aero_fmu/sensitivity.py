@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .calibration import KMH, CalibrationError, StaticContact, calibrate
-from .parts import LOADS, part_loads
+from .parts import part_loads
 
 SPEED_KMH = 160.0
 # (what changes, aerodynamic overrides, multibody overrides)

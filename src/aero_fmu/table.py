@@ -39,7 +39,6 @@ from scipy.interpolate import PchipInterpolator
 
 from modelkit.errors import ModelError
 
-from .calibration import Calibration, StaticContact, calibrate
 from .parameters import OPERATION
 from .parts import LOADS, configuration_at, part_loads
 
@@ -103,8 +102,12 @@ class ForceTable:
         return TableInterpolator(self)
 
 
-def build_table(p, multibody, calibration: Calibration | None = None) -> ForceTable:
-    """Calibrate (unless ``calibration`` is given) and tabulate (CLI: ``pantocat aero table``)."""
+def build_table(p, multibody, calibration=None) -> ForceTable:
+    """Calibrate (unless ``calibration``, an ``aero_fmu.calibration.Calibration``, is given) and tabulate
+    (CLI: ``pantocat aero table``)."""
+    # imported here: the calibration needs the multibody pantograph, which the FMU does not carry
+    from .calibration import StaticContact, calibrate
+
     calibration = calibrate(p, multibody, StaticContact(multibody)) if calibration is None else calibration
     speeds = _axis(0.0, p["table.highest_air_speed_m_per_s"], p["table.air_speed_step_m_per_s"])
     heights = _axis(multibody["working_range.lowest_m"], multibody["working_range.highest_m"],
@@ -115,6 +118,17 @@ def build_table(p, multibody, calibration: Calibration | None = None) -> ForceTa
                       for leading in (0, 1)])
     return ForceTable(speeds, heights, loads, parameter_fingerprint(p), multibody_fingerprint(multibody),
                       tuple(calibration.report().splitlines()))
+
+
+def write_default_table(file) -> None:
+    """The table of the default parameters (aerodynamic and multibody) into ``file``: what
+    ``pantocat.fmubuild`` puts into the Aerodynamics FMU (``pantocat aero table`` with no ``--set``)."""
+    from pantograph_fmu.multibody.pantograph import default_parameters as multibody_parameters
+
+    from .parameters import default_parameters
+
+    p = default_parameters()
+    write_table(build_table(p, multibody_parameters()), file, p)
 
 
 def write_table(table: ForceTable, file, p) -> None:

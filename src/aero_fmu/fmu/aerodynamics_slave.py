@@ -50,6 +50,7 @@ class Aerodynamics(_fmislave.ModelSlave):
     default_experiment = _pythonfmu.DefaultExperiment(start_time=0.0, step_size=0.001)
     PARAMETER_FILE = "aero_fmu/parameters.toml"
     MODEL = "aero_fmu.model:AerodynamicModel"
+    MODEL_FILES = {"table_file": "aero_fmu/aerodynamics_table.csv"}
     VARIABLES = (
         Input("speed_m_per_s", 160.0 / 3.6, "train speed (the PantographVehicle FMU's speed_m_per_s), forwards"),
         Input("head_wind_speed_m_per_s", 0.0, "speed of the wind against the direction of travel, added to the train "
