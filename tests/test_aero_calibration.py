@@ -122,3 +122,23 @@ def test_the_sensitivity_study(default):
     assert by_label["upper arm diameter 0.08 -> 0.1 m"].held_N < base - 1.0     # knee leading: it presses down
     assert others["knee trailing"] > base + 5.0                                 # knee trailing: it lifts
     assert "| head frontal area 0.2 -> 0.24 m2 |" in sensitivity.markdown(base, cases, others)
+
+
+def test_the_pantograph_vehicle_stands_at_the_nominal_height_under_the_calibrated_force(default, tmp_path):
+    """The other consumer of the loads: the PantographVehicle model, at rest under the loads of the FMU's
+    model at 160 km/h and the calibrated force, stands at the nominal working height (its own static
+    solve, with the head on its springs); 25 N less and it rises by 25 N / 50 N/m = 0.5 m."""
+    from aero_fmu.model import AerodynamicModel
+    from pantograph_fmu.vehicle_model import INPUTS, PantographVehicleModel
+
+    p = multibody_parameters().with_overrides({"initial.use_contact_force_input": True, "vehicle.enabled": False,
+                                               "track.smooth": True})
+    vehicle = PantographVehicleModel.from_parameters(p, None)
+    aero = AerodynamicModel.from_parameters(default_parameters(), None)
+    loads = aero.outputs(aero.initial_state({"speed_m_per_s": 160 / 3.6, "head_wind_speed_m_per_s": 0.0,
+                                             "working_height_m": 1.7}, 0.0))
+    at_rest = {name: 0.0 for name in INPUTS} | loads
+    standing = vehicle.outputs(vehicle.initial_state(at_rest | {"contact_force_N": default.computed_N[2]}, 0.0))
+    assert standing["working_height_m"] == pytest.approx(1.7, abs=3e-4)
+    lighter = vehicle.outputs(vehicle.initial_state(at_rest | {"contact_force_N": default.computed_N[2] - 25.0}, 0.0))
+    assert lighter["working_height_m"] == pytest.approx(2.2, abs=0.05)
