@@ -37,14 +37,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory):
-    """Catenary.fmu, Pantograph.fmu, PantographVehicle.fmu and Electromagnetics.fmu, built once per session
-    by the same command as ``make fmus``."""
+    """Catenary.fmu, Pantograph.fmu, PantographVehicle.fmu, Electromagnetics.fmu and Aerodynamics.fmu, built
+    once per session by the same command as ``make fmus``."""
     os.environ.setdefault("PANTOCAT_FMU_CACHE", str(ROOT / "build" / "fmu-cache"))
     out = tmp_path_factory.mktemp("fmus")
     run = subprocess.run([sys.executable, "-m", "pantocat.fmubuild", "--out", str(out)], cwd=ROOT,
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
-    return {name: out / f"{name}.fmu" for name in ("Catenary", "Pantograph", "PantographVehicle", "Electromagnetics")}
+    return {name: out / f"{name}.fmu" for name in ("Catenary", "Pantograph", "PantographVehicle", "Electromagnetics",
+                                                        "Aerodynamics")}
 
 
 @pytest.fixture(scope="session")

@@ -16,7 +16,6 @@ from fmpy.validation import validate_fmu
 from aero_fmu.model import AerodynamicModel
 from aero_fmu.parameters import default_parameters
 from aero_fmu.parts import LOADS
-from pantocat import fmubuild
 from pantograph_fmu.vehicle_model import INPUTS as PANTOGRAPH_VEHICLE_INPUTS
 from test_fmus import FMI_ERROR, Instance
 
@@ -27,8 +26,8 @@ H = 1e-3
 
 
 @pytest.fixture(scope="module")
-def fmu_path(tmp_path_factory):
-    return fmubuild.build(fmubuild.MODELS[MODEL], tmp_path_factory.mktemp("aero_fmu"))
+def fmu_path(built_fmus):
+    return built_fmus[MODEL]
 
 
 @pytest.fixture(scope="module")

@@ -238,8 +238,8 @@ def pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 class TableInterpolator:
     """Monotone cubic interpolation in the air speed squared, then in the working height (the module's
     docstring). The height's monotone cubic is the same as ``PchipInterpolator``'s, evaluated on the four
-    nodes around the point only (its slopes at a node depend on the neighbouring nodes only): a tenth
-    of the time of building the interpolant at every call."""
+    nodes around the point only (its slopes at a node depend on the neighbouring nodes only), without
+    building an interpolant at every call."""
 
     def __init__(self, table: ForceTable):
         self.table = table
