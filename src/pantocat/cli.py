@@ -6,6 +6,8 @@
                  [--via fmu]
     pantocat catenary presag [--json FILE] [--set NAME=VALUE ...]
     pantocat study sensitivity [--speed KMH ...] [--json FILE] [--markdown FILE] [--set NAME=VALUE ...]
+    pantocat pantograph draw --out FILE.png | characteristic --out FILE.png [--csv FILE]
+                 | identify [--json FILE] [--out-dir DIR]   (each [--set NAME=VALUE ...])
 
 ``--set`` names carry the model as a prefix: ``catenary.contact_wire.tension_N=18000``,
 ``pantograph.uplift.static_force_N=110``. Output folders (``--out``) follow
@@ -32,7 +34,7 @@ from catenary_fmu.statics import ShapeFindingError
 from master import MasterError, ScenarioError
 from modelkit.parameters import parse_assignment
 
-from . import __version__, parameter_sets
+from . import __version__, pantograph_figures, parameter_sets
 from .cosim import run_scenario
 from .en50318 import analysed_section
 from .interrupts import exit_status, handling_signals, received
@@ -316,6 +318,27 @@ def build_parser() -> argparse.ArgumentParser:
     add_set(sensitivity)
     sensitivity.add_argument("--no-progress", action="store_true", help="no progress messages")
     sensitivity.set_defaults(handler=run_study_sensitivity)
+
+    # the multibody pantograph (src/pantograph_fmu/multibody): the commands live in pantocat.pantograph_figures
+    pantograph = commands.add_parser("pantograph", help="the multibody pantograph: linkage, static characteristic, "
+                                                        "frequency response")
+    pantograph_commands = pantograph.add_subparsers(dest="pantograph_command", required=True, metavar="COMMAND")
+    draw = pantograph_commands.add_parser("draw", help="the kinematic chain to scale at three working heights")
+    draw.add_argument("--out", type=Path, required=True, metavar="FILE.png", help="the figure")
+    characteristic = pantograph_commands.add_parser(
+        "characteristic", help="static contact force against working height, raising and lowering")
+    characteristic.add_argument("--out", type=Path, required=True, metavar="FILE.png", help="the figure")
+    characteristic.add_argument("--csv", type=Path, metavar="FILE", help="write the sweep and the statics as CSV")
+    identify = pantograph_commands.add_parser(
+        "identify", help="head receptance and modes at the nominal height; equivalent lumped parameters")
+    identify.add_argument("--json", type=Path, metavar="FILE", help="write the results as JSON")
+    identify.add_argument("--out-dir", type=Path, metavar="DIR", help="write the figure here (created if missing)")
+    for sub, run in ((draw, pantograph_figures.run_draw), (characteristic, pantograph_figures.run_characteristic),
+                     (identify, pantograph_figures.run_identify)):
+        sub.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                         help="override a parameter of src/pantograph_fmu/multibody_parameters.toml, "
+                              "e.g. friction.enabled=false (repeatable)")
+        sub.set_defaults(handler=lambda args, run=run: run(args) or EXIT_DONE)
     return parser
 
 
