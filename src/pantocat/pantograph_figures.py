@@ -14,10 +14,11 @@ Figures are drawn on matplotlib's Agg canvas directly, as :mod:`pantocat.plots` 
 
 >>> import numpy as np
 >>> en50318 = ChainModel.from_en50318()
->>> en50318.receptance_m_per_N([0.0])[0].real == 1 / 4200 + 1 / 50
+>>> bool(abs(en50318.receptance_m_per_N([0.0])[0] - (1 / 4200 + 1 / 50)) < 1e-15)   # springs in series
 True
->>> [round(f, 2) for f in DSA380.natural_frequencies_Hz()]
-[0.02, 4.73, 10.25]
+>>> rigid = ChainModel("head on a rigid frame", (7.0, 5.0, 1.0), (3930.0, np.inf, 50.0), (0.5, 0.0, 0.0))
+>>> rigid.matrices()[0].diagonal().tolist()
+[7.0, 6.0]
 """
 from __future__ import annotations
 
@@ -324,9 +325,9 @@ def plot_characteristic(sweep: dict, nominal: dict, path: Path) -> None:
     grid, frictionless, half_width = sweep["statics_height_m"], sweep["frictionless_N"], sweep["friction_half_width_N"]
     axes.plot(grid, frictionless, color="black", linewidth=1.2, label="statics without friction")
     if sweep["friction"]:
-        axes.plot(grid, frictionless - half_width, color="black", linestyle="--", linewidth=0.9,
+        axes.plot(grid, frictionless - half_width, color="black", linestyle="--", linewidth=0.9, zorder=3,
                   label="statics ∓ joint-friction bound (virtual work)")
-        axes.plot(grid, frictionless + half_width, color="black", linestyle="--", linewidth=0.9)
+        axes.plot(grid, frictionless + half_width, color="black", linestyle="--", linewidth=0.9, zorder=3)
     axes.plot([nominal["working_height_m"]], [nominal["frictionless_N"]], marker="o", color="black")
     axes.annotate(f"{nominal['frictionless_N']:.1f} N at {nominal['working_height_m']:g} m\n"
                   f"raising {nominal['raising_N']:.1f} N, lowering {nominal['lowering_N']:.1f} N\n"
@@ -548,8 +549,11 @@ def identify(pantograph: Pantograph) -> dict:
 
 
 def _format(value, digits: int = 4) -> str:
+    """A table cell: None is a rigid joint; a fitted damping below 1e-6 is shown as zero with its value."""
     if value is None:
         return "rigid"
+    if 0 < abs(value) < 1e-6:
+        return f"≈ 0 ({value:.0e})"
     return f"{value:.{digits}g}"
 
 
@@ -608,7 +612,8 @@ def _mode_panel(axes, pantograph: Pantograph, shape_z: np.ndarray, frequency_Hz:
         _draw_chain(axes, linkage_points(p, phi0 + sign * scale * rate, sign * scale * slide), BODY_COLOURS,
                     linewidth=1.8, alpha=alpha, joints=False)
     axes.set_aspect("equal")
-    axes.set_title(f"{title}: {frequency_Hz:.2f} Hz\nhead 1, frame {shape_z[1]:+.3f} (drawn ±0.25 m)",
+    axes.set_title(f"{title}: {frequency_Hz:.2f} Hz, head 1, frame {shape_z[1]:+.3f}\n"
+                   f"grey: static; colour: ± the mode (larger motion drawn 0.25 m)",
                    fontsize="medium")
     axes.set_xlabel("x [m]")
     axes.set_ylabel("z [m]")
