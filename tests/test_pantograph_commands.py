@@ -111,7 +111,7 @@ def identified(tmp_path_factory):
     folder = tmp_path_factory.mktemp("identify")
     report = folder / "identify.json"
     assert main(["pantograph", "identify", "--json", str(report), "--out-dir", str(folder / "figures")]) == 0
-    return json.loads(report.read_text(encoding="utf-8")), folder / "figures" / "pantograph_identify.png"
+    return json.loads(report.read_text(encoding="utf-8")), folder / "figures" / figures.IDENTIFY_FIGURE
 
 
 def chain(entry):

@@ -448,6 +448,7 @@ DSA380 = ChainModel("DSA 380 three-mass", (7.12, 6.0, 5.8), (9430.0, 14100.0, 0.
 RESPONSE_FREQUENCIES_HZ = np.linspace(0.02, 20.0, 1000)
 FIT_FREQUENCIES_HZ = np.geomspace(0.05, 20.0, 40)
 FIT_CLEARANCE = 0.05            # fit points within 5 % of a multibody natural frequency are left out
+IDENTIFY_FIGURE = "multibody_pantograph_identify.png"     # the figure's name in identify's --out-dir
 UPPER_FRAME_BODIES = ("head_support", "upper_arm", "upper_guide_rod")
 LOWER_FRAME_BODIES = ("lower_arm", "lower_guide_rod")
 
@@ -719,5 +720,5 @@ def run_identify(args) -> None:
     if args.json is not None:
         _write_text("--json", args.json, json.dumps(result, indent=1) + "\n")
     if args.out_dir is not None:
-        plot_identify(result, pantograph, args.out_dir / "pantograph_identify.png")
-        print(f"figure in {args.out_dir / 'pantograph_identify.png'}")
+        plot_identify(result, pantograph, args.out_dir / IDENTIFY_FIGURE)
+        print(f"figure in {args.out_dir / IDENTIFY_FIGURE}")
