@@ -315,12 +315,12 @@ def plot_characteristic(sweep: dict, nominal: dict, path: Path) -> None:
     z, force, raising = sweep["working_height_m"], sweep["contact_force_N"], sweep["raising"]
     speed_mm = 1e3 * sweep["mean_speed_m_per_s"]
     if sweep["friction"]:
-        axes.plot(z[raising], force[raising], color="tab:red", linewidth=1.0,
+        axes.plot(z[raising], force[raising], color="tab:red", linewidth=3.0, alpha=0.6,
                   label=f"raising (time integration, {speed_mm:g} mm/s mean)")
-        axes.plot(z[~raising], force[~raising], color="tab:blue", linewidth=1.0,
+        axes.plot(z[~raising], force[~raising], color="tab:blue", linewidth=3.0, alpha=0.6,
                   label=f"lowering (time integration, {speed_mm:g} mm/s mean)")
     else:
-        axes.plot(z, force, color="tab:red", linewidth=1.0,
+        axes.plot(z, force, color="tab:red", linewidth=3.0, alpha=0.6,
                   label=f"raising and lowering (time integration, {speed_mm:g} mm/s mean, friction off)")
     grid, frictionless, half_width = sweep["statics_height_m"], sweep["frictionless_N"], sweep["friction_half_width_N"]
     axes.plot(grid, frictionless, color="black", linewidth=1.2, label="statics without friction")
