@@ -222,6 +222,25 @@ def test_external_inputs_enter_the_static_force_by_their_virtual_work(pantograph
     assert lam[-1] == pytest.approx(virtual_work_force_N(pantograph, phi, 10.0 * rate), abs=2e-3)
 
 
+@pytest.mark.parametrize("name, point", [("head_electromagnetic_force_N", ("centre", "head")),
+                                         ("frame_electromagnetic_force_N", ("points", "head_pivot"))])
+def test_electromagnetic_inputs_enter_the_static_force_by_their_virtual_work(pantograph, name, point):
+    """10 N up on the head (its centre of mass) or at the head support (the upper arm's head pivot E),
+    held at the nominal height: the wire's force against virtual work; the head's is the aerodynamic
+    head_force_z_N's, which acts at the same point."""
+    p, held = pantograph.parameters, pantograph.held_system
+    height = np.array([p["drive.nominal_working_height_m"]])
+    q, lam = static_equilibrium(held, held.reference_q, pantograph.inputs(0.0, **{name: 10.0}), height)
+    phi, eps = q[2], 1e-6
+    up, down = configuration(p, phi + eps), configuration(p, phi - eps)
+    rate = (up[point[0]][point[1]][1] - down[point[0]][point[1]][1]) / (2 * eps)
+    assert lam[-1] - p["drive.static_contact_force_N"] > 5.0        # an uplift at the head adds nearly all of it
+    assert lam[-1] == pytest.approx(virtual_work_force_N(pantograph, phi, 10.0 * rate), abs=2e-3)
+    if name.startswith("head_"):
+        _, aerodynamic = static_equilibrium(held, held.reference_q, pantograph.inputs(0.0, head_force_z_N=10.0), height)
+        assert lam[-1] == pytest.approx(aerodynamic[-1], abs=1e-9)
+
+
 def test_constraint_drift_of_the_pantograph_over_15_seconds_with_friction(pantograph):
     system = pantograph.system
     stepper = Stepper(system, SCHEME, friction=True)

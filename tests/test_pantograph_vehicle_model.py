@@ -133,8 +133,10 @@ def test_vehicle_and_track_switches_move_the_base_or_not():
     wheels = np.array([o["wheel_rail_force_N"] for o in out])
     assert wheels.shape == (1000, 8) and wheels.std(axis=0).min() > 100.0
     assert wheels.mean() == pytest.approx(54527.0, rel=0.01)  # the static wheel load on average
-    smooth, _ = base(track__smooth=True)
+    smooth, _ = base(track__smooth=True, vehicle__pantograph_reaction=False)
     assert np.abs(smooth).max() < 1e-12                      # at rest on a flat track
+    loaded, _ = base(track__smooth=True)                     # 110 N against the 107.93 N it started under
+    assert 1e-7 < np.abs(loaded).max() < 1e-5
     fixed, out = base(vehicle__enabled=False)
     assert not fixed.any() and all(o["base_pitch_rad"] == 0.0 for o in out)
     other_seed, _ = base(track__seed=2)
@@ -143,16 +145,19 @@ def test_vehicle_and_track_switches_move_the_base_or_not():
     assert np.array_equal(same_seed, irregular)
 
 
-def test_inputs_the_planar_model_does_not_use_are_accepted_and_checked(smooth_fixed):
+def test_roll_inputs_leave_the_planar_chain_alone_and_inputs_are_checked(smooth_fixed):
     model = smooth_fixed
     state = model.initial_state(inputs(), 0.0)
     plain = model.step(state, inputs(), 0.0, H)
     offset = model.step(state, inputs(lateral_position_m=0.2, head_rolling_moment_Nm=5.0), 0.0, H)
-    assert np.array_equal(plain.pantograph.q, offset.pantograph.q)
+    assert np.array_equal(plain.pantograph.q, offset.pantograph.q)      # heave and roll decouple
+    assert offset.head_roll[0] != plain.head_roll[0] == 0.0
     lifted = model.step(state, inputs(head_force_z_N=20.0), 0.0, H)     # an aerodynamic uplift on the head
     assert model.outputs(lifted)["head_velocity_m_per_s"] > model.outputs(plain)["head_velocity_m_per_s"]
     with pytest.raises(ModelError, match="lateral_position_m"):
         model.step(state, inputs(lateral_position_m=float("nan")), 0.0, H)
+    with pytest.raises(ModelError, match="frame_electromagnetic_force_N"):
+        model.step(state, inputs(frame_electromagnetic_force_N=float("nan")), 0.0, H)
     with pytest.raises(ModelError, match="contact_force_N"):
         model.step(state, inputs(float("inf")), 0.0, H)
 

@@ -138,6 +138,25 @@ class Vehicle:
 
         return pose(q), pose(v)
 
+    def base_load_N(self, pantograph_load: np.ndarray) -> np.ndarray:
+        """The generalized load (17,) on the vehicle of a load (Fx, Fz, M, M_roll) on the base frame: force
+        and pitching moment (about the mounting point) in the pantograph's coordinates, rolling moment
+        about +x (lifting the left side). By virtual work through :meth:`base_motion` (linear in q: the
+        load times its Jacobian); the mounting point is on the car body's centre line.
+
+        >>> from pantograph_fmu.multibody.pantograph import default_parameters
+        >>> vehicle = Vehicle.from_parameters(default_parameters())
+        >>> load = vehicle.base_load_N(np.array([0.0, -100.0, 0.0, 5.0]))   # 100 N down, above the bogie
+        >>> [round(float(x), 6) for x in load[:3]]                          # heave, pitch (x = 9.5 m), roll
+        [-100.0, -950.0, 5.0]
+        """
+        sign = 1.0 if self.knee_leading else -1.0
+        fx, fz, moment, roll_moment = pantograph_load
+        load = fz * self.roof_row
+        load[CAR_BODY + 1] += sign * (moment - self.roof_height_m * fx)
+        load[CAR_BODY + 2] += roll_moment
+        return load
+
     def linear_stiffness_N_per_m(self) -> np.ndarray:
         """K with the contact springs linearised at the static wheel load: K + Bᵀ k_H B."""
         k_contact = 1.5 * self.static_wheel_load_N / self.static_deflection_m
@@ -203,12 +222,15 @@ def at_rest_on(vehicle: Vehicle, rail_heights_m: np.ndarray, time_s: float = 0.0
 
 
 def step(vehicle: Vehicle, scheme: GeneralizedAlpha, state: VehicleState, rail_heights_m: np.ndarray,
-         tolerance_m: float = 1e-13, max_iterations: int = 30) -> VehicleState:
-    """Advance by ``scheme.h`` with each wheel's rail height (8,) at the end of the step (Newton on the contacts)."""
+         external_load_N: np.ndarray | None = None, tolerance_m: float = 1e-13,
+         max_iterations: int = 30) -> VehicleState:
+    """Advance by ``scheme.h`` with each wheel's rail height (8,) at the end of the step (Newton on the
+    contacts), under a generalized ``external_load_N`` (17,) held over the step (default none)."""
     m, c, k = vehicle.mass_kg, vehicle.damping_Ns_per_m, vehicle.stiffness_N_per_m
     d_pred, v_pred = scheme.predict(state.q, state.v, state.a)
+    external = np.zeros(COORDINATES) if external_load_N is None else external_load_N
     known = scheme.rhs(lambda x: m * x, lambda x: c @ x, lambda x: k @ x, state.q, state.v, state.a, d_pred,
-                       v_pred, np.zeros(COORDINATES), state.contact_load_N)
+                       v_pred, external, state.contact_load_N + external)
     c_m, c_c, c_k = scheme.effective_coefficients()
     k_eff = np.diag(c_m * m) + c_c * c + c_k * k
     q, load, iterations = _contact_newton(k_eff, known, c_k, vehicle.contact_rows, d_pred,

@@ -4,8 +4,13 @@
 One model: the rail vehicle (``vehicle.py``) runs at ``run.speed_kmh`` over the two rails'
 profiles (``track.py``; the leading wheelset at the pantograph's position along the track plus
 its distance ahead), and its car body's bounce and pitch move the base of the planar multibody
-pantograph (``multibody/``) on the roof (``Vehicle.base_motion``). The coupling is one way: the
-pantograph's ≈ 25 kg and ≈ 110 N on a 32 t car body are left out of the vehicle's equations.
+pantograph (``multibody/``) on the roof (``Vehicle.base_motion``). The pantograph loads the car
+body back (``vehicle.pantograph_reaction``): its load on the base by the balance of momentum
+(``multibody.model.ground_load``: vertical and longitudinal force, pitching moment; and the head
+suspension's rolling moment), less the load at rest at the start (the vehicle's equilibrium carries
+the pantograph standing), held over the next vehicle step. One step behind (1 ms against the car
+body's 1-1.3 Hz modes) keeps the vehicle's step a function of the state it starts from, which a
+fixed-point iteration repeats without stepping the vehicle again.
 
 Catenary side, as the EN 50318 Pantograph FMU: input ``contact_force_N`` (end of step), outputs
 ``head_height_m`` and ``head_velocity_m_per_s`` of the contact strip, upwards from the nominal
@@ -14,12 +19,16 @@ frame's mounting plane at rest (vehicle at rest on a smooth track) lies
 ``drive.nominal_working_height_m`` below the nominal contact-wire height, so a head at the
 nominal working height is at the nominal wire height, under the nominal static force.
 
-The head's roll is not modelled (the planar chain carries the total force; see
-``multibody/README.md``): ``lateral_position_m`` and ``head_rolling_moment_Nm`` are accepted
-and checked, and change nothing.
+The head rolls on its left and right springs (``head_roll.py``) under the contact force at
+``lateral_position_m`` (the catenary's stagger output, end of step), the input
+``head_rolling_moment_Nm`` and the car body's roll; ``head_height_m`` is the strip's height at
+the contact point. The electromagnetic FMU's loads have inputs of their own
+(``head_electromagnetic_force_N``, ``frame_electromagnetic_force_N``), since the aerodynamic
+FMU's outputs already feed the ``head_force_z_N`` ... inputs.
 
 Switches: ``friction.enabled`` (joint friction), ``vehicle.enabled`` (false: the base stays
-fixed and the vehicle is not stepped), ``track.smooth`` (flat rails), ``track.seed``.
+fixed and the vehicle is not stepped), ``vehicle.pantograph_reaction``, ``track.smooth`` (flat
+rails), ``track.seed``.
 
 >>> from pantograph_fmu.multibody.pantograph import default_parameters
 >>> model = PantographVehicleModel.from_parameters(default_parameters(), log=None)
@@ -41,8 +50,10 @@ from modelkit.errors import ModelError
 from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink, StepSizeCache
 
+from .head_roll import ANGLE, RATE, HeadRoll
 from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
-from .multibody.pantograph import LOADED_BODIES, Pantograph, build, static_characteristic
+from .multibody.model import ground_load, point_positions
+from .multibody.pantograph import ELECTROMAGNETIC_INPUTS, LOADED_BODIES, Pantograph, build, static_characteristic
 from .track import TrackProfile
 from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on, step as vehicle_step
 
@@ -50,9 +61,10 @@ STEPPERS_KEPT = 4
 # External loads on the pantograph (the force-table FMUs' outputs), the multibody system's input names:
 # x along the pantograph's x axis (from the lower-arm pivot towards the knee), z upwards, at the centre of mass.
 EXTERNAL_INPUTS = tuple(f"{body}_{kind}" for body in LOADED_BODIES for kind in ("force_x_N", "force_z_N", "moment_Nm"))
-# Accepted for the interface and not modelled (no head roll in the planar chain).
+# The head's roll coordinate's inputs (out of the chain's plane).
 ROLL_INPUTS = ("lateral_position_m", "head_rolling_moment_Nm")
-INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ROLL_INPUTS)
+INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS, *ROLL_INPUTS)
+BODY_ROLL = CAR_BODY + 2
 WHEELS = 8
 RAIL_SLOPE_STEP_M = 1e-3    # central difference of the rail profile (shortest wavelength 3 m: error ~ 1e-7)
 
@@ -62,8 +74,12 @@ class RunningPantographVehicle(NamedTuple):
     time the run started. A named tuple of values: a step makes a new one."""
     pantograph: State
     vehicle: VehicleState | None
-    rail_heights_m: np.ndarray | None   # under each wheel, at time_s (the track's sum is costly: kept)
+    rail_heights_m: np.ndarray | None   # under each wheel, at time_s (kept for the outputs)
     contact_force_N: float          # the contact force the state was reached under (end of step)
+    lateral_position_m: float       # and the contact point's lateral position
+    head_roll: np.ndarray           # the head's roll (head_roll.HeadRoll's state array)
+    base_load: np.ndarray           # the pantograph's load on the base (Fx, Fz, M, M_roll) less at_rest_load
+    at_rest_load: np.ndarray        # that load in the initial state
     time_s: float
     start_time_s: float
     beyond_range_m: float = 0.0     # an initial state under a force outside the working range: see initial_state
@@ -103,6 +119,8 @@ class PantographVehicleModel:
     def __init__(self, pantograph: Pantograph, vehicle: Vehicle, track: TrackProfile, p):
         self.p, self.pantograph, self.vehicle, self.track = p, pantograph, vehicle, track
         self.vehicle_enabled = bool(p["vehicle.enabled"])
+        self.reaction_enabled = self.vehicle_enabled and bool(p["vehicle.pantograph_reaction"])
+        self.roll = HeadRoll.from_parameters(p)
         self.speed_m_per_s, self.start_position_m = p["run.speed_kmh"] / 3.6, p["run.start_position_m"]
         self.hht_alpha = p["solver.hht_alpha"]
         self.stepper = Stepper(pantograph.system, scheme_parameters("hht", hht_alpha=self.hht_alpha),
@@ -112,6 +130,10 @@ class PantographVehicleModel:
         contact = s.input_index("contact_force_N")
         self.head_body, self.contact_offset = int(s.force_body[contact]), s.force_s[contact].copy()
         self.lower_arm, self.upper_arm = s.body("lower_arm"), s.body("upper_arm")
+        # every input but the drive comes from outside the pantograph and its base (wire, air, field)
+        self.from_outside = np.array([name != "drive_torque_Nm" for name in s.input_names])
+        suspension = [i for i, name in enumerate(s.spring_names) if name.startswith("suspension_")]
+        self.suspension = np.array(suspension)
         self.nominal_height_m = p["drive.nominal_working_height_m"]
         self._last_vehicle_step = None   # (state stepped from, h, result): a fixed-point iteration repeats it
         # the static force at the ends of the working range, and the stiffness -dF/dW there (level base)
@@ -151,25 +173,41 @@ class PantographVehicleModel:
         return self.vehicle.base_motion(vehicle.q, vehicle.v)
 
     def _pantograph_inputs(self, inputs, force_N: float) -> np.ndarray:
-        for name in ROLL_INPUTS:
-            _finite(inputs, name)
-        return self.pantograph.inputs(force_N, **{name: _finite(inputs, name) for name in EXTERNAL_INPUTS})
+        return self.pantograph.inputs(force_N, **{name: _finite(inputs, name)
+                                                  for name in (*EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS)})
 
-    def _vehicle_step(self, vehicle: VehicleState, t: float, h: float, start_time_s: float):
-        """The vehicle one step on, and the rails under its wheels (it does not depend on the contact force,
-        so a step repeated from the same state, as a fixed-point iteration does, is the last one's: the
-        same numbers)."""
+    def _base_load(self, pantograph: State, u: np.ndarray, pose: np.ndarray, head_roll: np.ndarray) -> np.ndarray:
+        """The pantograph's load on its base (Fx, Fz, M about the mounting point, M_roll)."""
+        fx, fz, moment = ground_load(self.pantograph.system, pantograph.q, pantograph.acceleration, u,
+                                     self.from_outside, pose[:2])
+        roll = self.roll
+        return np.array([fx, fz, moment, roll.stiffness_Nm_per_rad * head_roll[ANGLE]
+                         + roll.damping_Nms_per_rad * head_roll[RATE]])
+
+    def _vehicle_step(self, vehicle: VehicleState, base_load: np.ndarray, t: float, h: float,
+                      start_time_s: float):
+        """The vehicle one step on under the pantograph's ``base_load`` at the step's start, and the rails
+        under its wheels (it does not depend on the step's contact force, so a step repeated from the same
+        state, as a fixed-point iteration does, is the last one's: the same numbers)."""
         last = self._last_vehicle_step
-        if last is not None and last[0] is vehicle and last[1] == h:
-            return last[2]
+        if last is not None and last[0] is vehicle and last[1] == h and np.array_equal(last[2], base_load):
+            return last[3]
         scheme = self.vehicle_schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
         rails = self.rail_heights_m(self.position_m(t + h, start_time_s))
+        load = self.vehicle.base_load_N(base_load) if self.reaction_enabled else None
         try:
-            stepped = vehicle_step(self.vehicle, scheme, vehicle, rails)
+            stepped = vehicle_step(self.vehicle, scheme, vehicle, rails, load)
         except RuntimeError as err:
             raise StepMayShrink(str(err)) from None
-        self._last_vehicle_step = (vehicle, h, (stepped, rails))
+        self._last_vehicle_step = (vehicle, h, base_load, (stepped, rails))
         return stepped, rails
+
+    @staticmethod
+    def _body_roll(vehicle: VehicleState | None):
+        """The car body's roll angle, rate and acceleration (the head support's: the frame is stiff laterally)."""
+        if vehicle is None:
+            return 0.0, 0.0, 0.0
+        return float(vehicle.q[BODY_ROLL]), float(vehicle.v[BODY_ROLL]), float(vehicle.a[BODY_ROLL])
 
     # -- the protocol -------------------------------------------------------------------------------
     def initial_state(self, inputs, t: float) -> RunningPantographVehicle:
@@ -192,6 +230,7 @@ class PantographVehicleModel:
         held = min(max(force, top_N), bottom_N)
         beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
         u = self._pantograph_inputs(inputs, held)
+        lateral_m, moment_Nm = _finite(inputs, "lateral_position_m"), _finite(inputs, "head_rolling_moment_Nm")
         rails = vehicle = None
         if self.vehicle_enabled:
             x, dx = self.position_m(t, t), RAIL_SLOPE_STEP_M
@@ -213,7 +252,10 @@ class PantographVehicleModel:
         q = _placed_on(q, pose)
         state = self.stepper.initial_state(q, _moving_with(q, pose, velocity), u, time_s=t, base_pose=pose,
                                            base_velocity=velocity)
-        return RunningPantographVehicle(state, vehicle, rails, float(force), t, t, float(beyond_m))
+        roll = self.roll.at_rest(self.roll.load_Nm(lateral_m, held, moment_Nm, self._body_roll(vehicle)[2]))
+        at_rest_load = self._base_load(state, u, pose, roll)
+        return RunningPantographVehicle(state, vehicle, rails, float(force), lateral_m, roll, np.zeros(4),
+                                        at_rest_load, t, t, float(beyond_m))
 
     def step(self, state: RunningPantographVehicle, inputs, t: float, h: float) -> RunningPantographVehicle:
         if state.beyond_range_m:
@@ -223,15 +265,35 @@ class PantographVehicleModel:
                              f"its working range (working_range.*)")
         force = _finite(inputs, "contact_force_N")
         u = self._pantograph_inputs(inputs, force)
+        lateral_m, moment_Nm = _finite(inputs, "lateral_position_m"), _finite(inputs, "head_rolling_moment_Nm")
         vehicle, rails = (None, None) if state.vehicle is None else \
-            self._vehicle_step(state.vehicle, t, h, state.start_time_s)
+            self._vehicle_step(state.vehicle, state.base_load, t, h, state.start_time_s)
         pose, velocity = self.base_motion(vehicle)
         try:
             pantograph = self.stepper.step(state.pantograph, h, u, base_pose=pose, base_velocity=velocity)
         except ConvergenceError as err:
             raise StepMayShrink(str(err)) from None
-        return RunningPantographVehicle(pantograph, vehicle, rails, float(force), state.time_s + h,
-                                        state.start_time_s)
+        scheme = self.vehicle_schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
+        roll = self.roll.step(scheme, state.head_roll,
+                              self.roll.load_Nm(lateral_m, force, moment_Nm, self._body_roll(vehicle)[2]))
+        base_load = self._base_load(pantograph, u, pose, roll) - state.at_rest_load if self.reaction_enabled \
+            else state.base_load
+        return RunningPantographVehicle(pantograph, vehicle, rails, float(force), lateral_m, roll, base_load,
+                                        state.at_rest_load, state.time_s + h, state.start_time_s)
+
+    def _suspension_force_N(self, q: np.ndarray, v: np.ndarray) -> float:
+        """The head suspension's total compression force (both spring-dampers: the planar chain's)."""
+        s, k = self.pantograph.system, self.suspension
+        ends, rates = [], []
+        for bodies, offsets in ((s.spring_a[k], s.spring_sa[k]), (s.spring_b[k], s.spring_sb[k])):
+            position, arm = point_positions(s, q, bodies, offsets)
+            body_v = v.reshape(-1, 3)[bodies]
+            ends.append(position)
+            rates.append(body_v[:, :2] + body_v[:, 2:] * np.column_stack([-arm[:, 1], arm[:, 0]]))
+        d, rate = ends[1] - ends[0], rates[1] - rates[0]
+        length = np.hypot(d[:, 0], d[:, 1])
+        tension = s.spring_k[k] * (length - s.spring_free_m[k]) + s.spring_c[k] * np.sum(d * rate, axis=1) / length
+        return float(-tension.sum())
 
     def _contact_point(self, q: np.ndarray, v: np.ndarray | None = None):
         """Position (x, z) of the contact strip and its vertical velocity."""
@@ -247,15 +309,22 @@ class PantographVehicleModel:
         m, vehicle = state.pantograph, state.vehicle
         (x, z), dz = self._contact_point(m.q, m.v)
         pose, velocity = self.base_motion(vehicle)
+        body_roll, body_roll_rate, _ = self._body_roll(vehicle)
+        y, roll = state.lateral_position_m, state.head_roll
+        # the strip under the wire: the head rolled on its springs and with the car body (small angles)
+        rise, rise_rate = y * (roll[ANGLE] + body_roll), y * (roll[RATE] + body_roll_rate)
+        half = 0.5 * self._suspension_force_N(m.q, m.v)
+        left, right = self.roll.spring_forces_N(roll)
         c, s = math.cos(pose[2]), math.sin(pose[2])
         if vehicle is None:
             wheel_forces = [self.vehicle.static_wheel_load_N] * WHEELS   # no vehicle dynamics: at rest
-            roll = 0.0
         else:
             forces, _ = self.vehicle.contact_forces_N(vehicle.q, state.rail_heights_m)
-            wheel_forces, roll = forces.tolist(), float(vehicle.q[CAR_BODY + 2])
+            wheel_forces = forces.tolist()
         z = z + state.beyond_range_m
-        return {"head_height_m": float(z - self.nominal_height_m), "head_velocity_m_per_s": float(dz),
+        load = state.base_load + state.at_rest_load
+        return {"head_height_m": float(z + rise - self.nominal_height_m),
+                "head_velocity_m_per_s": float(dz + rise_rate),
                 "pantograph_position_m": float(self.position_m(state.time_s, state.start_time_s)),
                 "speed_m_per_s": float(self.speed_m_per_s),
                 "working_height_m": float(-s * (x - pose[0]) + c * (z - pose[1])),  # (beyond_range_m: vertical)
@@ -263,7 +332,10 @@ class PantographVehicleModel:
                 "upper_arm_angle_rad": float(m.q[3 * self.upper_arm + 2]),
                 "head_pitch_rad": float(m.q[3 * self.head_body + 2]),
                 "base_height_m": float(pose[1]), "base_velocity_m_per_s": float(velocity[1]),
-                "base_pitch_rad": float(pose[2]), "base_roll_rad": roll,
+                "base_pitch_rad": float(pose[2]), "base_roll_rad": body_roll,
+                "head_roll_rad": float(roll[ANGLE]),
+                "suspension_force_left_N": half + left, "suspension_force_right_N": half + right,
+                "base_vertical_load_N": float(-load[1]), "base_pitching_moment_Nm": float(load[2]),
                 "wheel_rail_force_N": wheel_forces}
 
     def describe(self, state: RunningPantographVehicle) -> str:

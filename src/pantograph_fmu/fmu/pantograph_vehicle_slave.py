@@ -32,11 +32,18 @@ for _body, _what in _BODIES.items():
     _EXTERNAL[f"{_body}_force_z_N"] = f"external vertical force on {_what} at its centre of mass, upwards"
     _EXTERNAL[f"{_body}_moment_Nm"] = (f"external pitching moment on {_what} (about the lateral axis, x towards "
                                        "z positive)")
-_EXTERNAL["head_rolling_moment_Nm"] = ("external rolling moment on the head; accepted and not used: the head's "
-                                       "roll is not modelled (planar pantograph)")
+# the electromagnetic FMU's loads (inputs of their own: the aerodynamic FMU's outputs feed the ones above)
+_EXTERNAL["head_electromagnetic_force_N"] = ("electromagnetic vertical force on the head (the electromagnetic "
+                                             "FMU's head_force_N), upwards, at its centre of mass")
+_EXTERNAL["frame_electromagnetic_force_N"] = ("electromagnetic load on the frame as the vertical force at the head "
+                                              "support, upwards, at the upper arm's head pivot E (the "
+                                              "electromagnetic FMU's frame_force_N: the same virtual work)")
+_EXTERNAL["head_rolling_moment_Nm"] = ("external rolling moment on the head, about the longitudinal axis (+x), "
+                                       "lifting the left (+y) side; it turns the head on its left and right springs")
 
-# what the initial state (at rest) depends on: every parameter, the contact force input and the loads
-STATIC = (PARAMETERS, "contact_force_N", *(name for name in _EXTERNAL if name != "head_rolling_moment_Nm"))
+# what the initial state (at rest) depends on: every parameter, the contact force input, the contact point's
+# lateral position and the loads
+STATIC = (PARAMETERS, "contact_force_N", "lateral_position_m", *_EXTERNAL)
 _WHEELS = ("leading wheelset, left", "leading wheelset, right", "second wheelset, left", "second wheelset, right",
            "third wheelset, left", "third wheelset, right", "trailing wheelset, left", "trailing wheelset, right")
 
@@ -58,12 +65,14 @@ class PantographVehicle(_fmislave.ModelSlave):
               "With initial.use_contact_force_input true, its value at exitInitializationMode sets the initial "
               "state, at rest under that force; start value initial.contact_force_N"),
         Input("lateral_position_m", 0.0,
-              "lateral position of the contact point on the head (the catenary's lateral_position_m) at the END "
-              "of the step; accepted and not used: the head's roll is not modelled (planar pantograph)"),
+              "lateral position of the contact point on the head, +y to the left (the catenary's "
+              "lateral_position_m), at the END of the step: the contact force's lever on the head's left and "
+              "right springs (the head rolls), and where the strip height head_height_m is taken"),
         *(Input(name, 0.0, text + ", at the END of the step (0 when not connected)") for name, text in _EXTERNAL.items()),
-        Output("head_height_m", "contact-strip height, upwards from the nominal contact-wire height (the base "
-                                "frame's mounting plane at rest lies drive.nominal_working_height_m below it)", STATIC),
-        Output("head_velocity_m_per_s", "contact-strip vertical velocity, upwards"),
+        Output("head_height_m", "contact-strip height at the contact point (lateral_position_m, the head rolled), "
+                                "upwards from the nominal contact-wire height (the base frame's mounting plane at "
+                                "rest lies drive.nominal_working_height_m below it)", STATIC),
+        Output("head_velocity_m_per_s", "contact-strip vertical velocity at the contact point, upwards"),
         Output("pantograph_position_m", "position along the track: run.start_position_m + speed (t - t_start)",
                ("run.start_position_m",)),
         Output("speed_m_per_s", "running speed, run.speed_kmh / 3.6", ("run.speed_kmh",)),
@@ -77,6 +86,14 @@ class PantographVehicle(_fmislave.ModelSlave):
         Output("base_velocity_m_per_s", "vertical velocity of the pantograph's base, upwards"),
         Output("base_pitch_rad", "pitch of the base (the car body's), in the pantograph's x-z sense", STATIC),
         Output("base_roll_rad", "roll of the base (the car body's), left side up positive", STATIC),
+        Output("head_roll_rad", "roll of the head on its springs against the head support, left side up positive",
+               STATIC),
+        Output("suspension_force_left_N", "compression force of the head's left spring-damper (+y side)", STATIC),
+        Output("suspension_force_right_N", "compression force of the head's right spring-damper", STATIC),
+        Output("base_vertical_load_N", "vertical load of the pantograph on the roof (its base frame), downwards: "
+                                       "weight, contact force and inertia", STATIC),
+        Output("base_pitching_moment_Nm", "pitching moment of the pantograph on its base frame about the mounting "
+                                          "point, in the pantograph's x-z sense", STATIC),
         Output("wheel_rail_force_N", lambda k: f"wheel-rail contact force of wheel {k} ({_WHEELS[k - 1]}), "
                                                "compression positive, 0 when lifted", STATIC, size=8),
     )

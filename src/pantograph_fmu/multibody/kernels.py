@@ -345,3 +345,34 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
     v1 = v_pred + (gamma * h) * a1
     acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
     return q1, v1, acc1, a1, lam * beta_p, tau * beta_p, iterations
+
+
+@njit(cache=True, boundscheck=False)
+def ground_load(q, acc, mass, gravity, inputs, from_outside, force_body, force_s, force_dir, torque_a, torque_b,
+                origin):
+    """The system's load (Fx, Fz, moment about ``origin``) on the ground: the outside forces (gravity,
+    the inputs flagged ``from_outside``: their reactions are not on the ground) less the inertia forces,
+    Σ F − Σ m q̈; the ground takes the rest (joint reactions, the inputs acting from it)."""
+    nb = q.shape[0] // 3
+    fx, fz, moment = 0.0, 0.0, 0.0
+    for b in range(nb):
+        x, z = q[3 * b] - origin[0], q[3 * b + 1] - origin[1]
+        gx = gravity[3 * b] - mass[3 * b] * acc[3 * b]
+        gz = gravity[3 * b + 1] - mass[3 * b + 1] * acc[3 * b + 1]
+        fx += gx
+        fz += gz
+        moment += gravity[3 * b + 2] - mass[3 * b + 2] * acc[3 * b + 2] + x * gz - z * gx
+    nf = force_body.shape[0]
+    for k in range(nf):
+        if not from_outside[k]:
+            continue
+        b = force_body[k]
+        bx, bz = _arm(q[3 * b + 2], force_s[k, 0], force_s[k, 1])
+        ex, ez = inputs[k] * force_dir[k, 0], inputs[k] * force_dir[k, 1]
+        fx += ex
+        fz += ez
+        moment += (q[3 * b] + bx - origin[0]) * ez - (q[3 * b + 1] + bz - origin[1]) * ex
+    for k in range(torque_b.shape[0]):
+        if from_outside[nf + k]:      # a torque between two bodies has no net moment
+            moment += inputs[nf + k] * ((torque_b[k] < nb) - (torque_a[k] < nb))
+    return fx, fz, moment

@@ -457,3 +457,19 @@ def joint_rate_jacobian(system: System) -> np.ndarray:
     w[k, 3 * system.rev_b + 2] += 1.0
     w[k, 3 * system.rev_a + 2] -= 1.0
     return w[:, :n]
+
+
+def ground_load(system: System, q: np.ndarray, acceleration: np.ndarray, inputs: np.ndarray,
+                from_outside: np.ndarray, origin) -> tuple[float, float, float]:
+    """The load (Fx, Fz, moment about ``origin`` (x, z), x towards z) the system puts on the ground
+    (the moving base) by the balance of momentum: Σ F_outside − Σ M q̈, the outside forces being
+    gravity and the inputs flagged in ``from_outside`` (bool per input; False for inputs acting from
+    the ground, such as a drive, whose reactions the ground takes with the joints').
+
+    >>> s = compile_system([Body("rod", 2.0, 0.1, (0.5, 0.0))], [RevoluteJoint("pin", None, "rod", (0.0, 0.0))])
+    >>> [round(x, 9) for x in ground_load(s, s.reference_q, np.zeros(3), np.zeros(0), np.zeros(0, bool), (0, 0))]
+    [0.0, -19.6133, -9.80665]
+    """
+    return kernels.ground_load(q, acceleration, system.mass_diagonal, system.gravity_force, np.asarray(inputs, float),
+                               np.asarray(from_outside, np.bool_), system.force_body, system.force_s,
+                               system.force_dir, system.torque_a, system.torque_b, np.asarray(origin, float))

@@ -9,7 +9,7 @@ Kinematic chain (x forward, z up; parameter file ``multibody_parameters.toml``):
 A-B-C-D is the four-bar that raises the upper arm as the lower arm turns (the head
 moves near vertically); B-E-G-F keeps the head support level. The head slides
 vertically on the head support on a left and a right spring-damper (in the plane
-they act in parallel; head roll is a later, out-of-plane addition). The pneumatic
+they act in parallel; the head's roll on them is out of plane: ``head_roll.py``). The pneumatic
 drive is a torque at A, computed so that the static contact force at the nominal
 working height is ``drive.static_contact_force_N``, with a slope (a torsion spring
 at A, zero at the nominal angle) computed so that the static force falls by
@@ -48,6 +48,8 @@ JOINTS = {
     "upper_rod_head": ("head_support", "upper_guide_rod"),
 }
 LOADED_BODIES = ("head", "upper_arm", "lower_arm")      # the bodies with external force inputs
+# the electromagnetic FMU's loads (vertical, upwards): on the head at its centre of mass, on the frame at E
+ELECTROMAGNETIC_INPUTS = ("head_electromagnetic_force_N", "frame_electromagnetic_force_N")
 
 
 def default_parameters() -> ParameterSet:
@@ -189,6 +191,10 @@ def describe(p: ParameterSet, lower_arm_angle_rad: float, held_by_wire: bool = F
     for body in LOADED_BODIES:
         inputs += [PointForce(f"{body}_force_x_N", body, tuple(centre[body]), (1.0, 0.0)),
                    PointForce(f"{body}_force_z_N", body, tuple(centre[body]), (0.0, 1.0))]
+    # the electromagnetic FMU's loads: on the head, and the frame's as a vertical force at the head support
+    # (the upper arm's head pivot E) doing the same virtual work
+    inputs += [PointForce("head_electromagnetic_force_N", "head", tuple(centre["head"]), (0.0, 1.0)),
+               PointForce("frame_electromagnetic_force_N", "upper_arm", tuple(pts["head_pivot"]), (0.0, 1.0))]
     inputs.append(Torque("drive_torque_Nm", None, "lower_arm"))
     inputs += [Torque(f"{body}_moment_Nm", None, body) for body in LOADED_BODIES]
     return bodies, joints, springs, inputs
