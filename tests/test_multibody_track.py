@@ -6,7 +6,7 @@ from scipy.signal import welch
 
 from modelkit.parameters import ParameterError
 from pantograph_fmu.multibody.pantograph import default_parameters
-from pantograph_fmu.track import TrackProfile, irregularity_psd
+from pantograph_fmu.track import TabulatedTrack, TrackProfile, irregularity_psd
 
 
 @pytest.fixture(scope="module")
@@ -61,3 +61,21 @@ def test_seeded_position_only_and_switchable():
         p.with_overrides({"track.seed": 1.5})
     with pytest.raises(ValueError, match="track.shortest_wavelength_m"):
         TrackProfile.from_parameters(p.with_overrides({"track.shortest_wavelength_m": 200.0}))
+
+
+def test_the_tabulated_profile_is_the_harmonic_sum_within_its_error_bound_and_position_only():
+    track = TrackProfile.from_parameters(default_parameters())
+    table = TabulatedTrack(track, default_parameters()["track.table_spacing_m"])
+    x = np.random.default_rng(7).uniform(-30.0, 700.0, 20000)      # a run's wheelsets, out of order
+    error = np.abs(table.heights_m(x) - track.heights_m(x)).max()
+    assert 0.0 < error <= table.interpolation_bound_m < 2e-9
+    # the same interpolant through the nodes, whatever the table covered before
+    fresh = TabulatedTrack(track, 0.05)
+    step_by_step = np.concatenate([fresh.heights_m(np.array([v])) for v in x[::-1][:500]], axis=1)
+    assert np.array_equal(step_by_step, table.heights_m(x[::-1][:500]))
+    # coarser nodes: the error grows with the fourth power of the spacing and stays within its bound
+    coarse = TabulatedTrack(track, 0.4)
+    coarse_error = np.abs(coarse.heights_m(x) - track.heights_m(x)).max()
+    assert error * 8 ** 3 < coarse_error <= coarse.interpolation_bound_m
+    with pytest.raises(ValueError, match="track.table_spacing_m"):
+        TabulatedTrack(track, 0.0)

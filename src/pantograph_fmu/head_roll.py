@@ -74,11 +74,12 @@ class HeadRoll:
         """The roll after one step of the scheme under ``load_Nm`` at its end (the old load is in ``roll``)."""
         m, c, k = self.inertia_kgm2, self.damping_Nms_per_rad, self.stiffness_Nm_per_rad
         d, v, a, old = roll
-        c_m, c_c, c_k = scheme.effective_coefficients()
-        d_pred, v_pred = scheme.predict(d, v, a)
-        af = scheme.alpha_f
-        r = (c_k * load_Nm + m * (c_m * d_pred - scheme.alpha_m * a) + af * (old - k * d)
+        h, am, af, beta, gamma = scheme.h, scheme.alpha_m, scheme.alpha_f, scheme.beta, scheme.gamma
+        # modelkit.integrators.GeneralizedAlpha's predict, rhs and correct, for one coordinate
+        c_m, c_c, c_k = (1 - am) / (beta * h * h), (1 - af) * gamma / (beta * h), 1 - af
+        d_pred, v_pred = d + h * v + h * h * (0.5 - beta) * a, v + h * (1 - gamma) * a
+        r = (c_k * load_Nm + m * (c_m * d_pred - am * a) + af * (old - k * d)
              + c * (c_c * d_pred - c_k * v_pred - af * v))
         d1 = r / (c_m * m + c_c * c + c_k * k)
-        v1, a1 = scheme.correct(d1, d_pred, v_pred)
-        return np.array([d1, v1, a1, load_Nm])
+        a1 = (d1 - d_pred) / (beta * h * h)
+        return np.array([d1, v_pred + gamma * h * a1, a1, load_Nm])

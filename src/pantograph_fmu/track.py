@@ -18,6 +18,19 @@ time step); a wheelset at distance d behind the first sees z(x − d).
 ((2, 2), True)
 >>> np.array_equal(z, TrackProfile.from_parameters(default_parameters()).heights_m(np.array([0.0, 10.0])))
 True
+
+A run asks for the heights under four wheelsets every step: ``TabulatedTrack`` sums the harmonics
+once per node of a fixed grid (``track.table_spacing_m``, nodes at integer multiples of it, the table
+extended along the run as it goes) and interpolates between nodes with the cubic Hermite polynomial
+of the nodes' heights and exact slopes. Each height still depends on its own position only (the
+two nodes around it), bit for bit, whatever was asked before. The interpolation error is at most
+Δx⁴/384 · max|z⁗| ≤ Δx⁴/384 · Σ a_k Ω_k⁴ (``interpolation_bound_m``: 1.3 nm at 0.05 m for the
+defaults, against a 7 mm RMS profile).
+
+>>> table = TabulatedTrack(track, 0.05)
+>>> bool(np.abs(table.heights_m(np.array([0.0, 10.0, 10.02])) - track.heights_m(np.array([0.0, 10.0, 10.02]))
+...             ).max() <= table.interpolation_bound_m)
+True
 """
 from __future__ import annotations
 
@@ -86,3 +99,88 @@ def _harmonic_sum(wavenumbers, amplitudes, phases, positions):
                 total += amplitudes[k] * np.cos(wavenumbers[k] * positions[i] + phases[rail, k])
             out[rail, i] = total
     return out
+
+
+class TabulatedTrack:
+    """``TrackProfile.heights_m`` from a grid of nodes (heights and slopes) by cubic Hermite interpolation.
+
+    The grid's nodes sit at j Δx for integers j; the table covers the nodes from ``first_node`` on and is
+    extended by ``extension_nodes`` beyond any position asked outside it (a run moves one way). Nodes
+    are computed from their own positions only, so the table's extent never changes a value.
+    """
+
+    def __init__(self, profile: TrackProfile, spacing_m: float, extension_nodes: int = 4096):
+        if not spacing_m > 0:
+            raise ValueError(f"track.table_spacing_m must be positive (got {spacing_m})")
+        self.profile, self.spacing_m, self.extension_nodes = profile, float(spacing_m), int(extension_nodes)
+        self.first_node = 0
+        self.heights = np.zeros((len(RAILS), 0))
+        self.slopes = np.zeros((len(RAILS), 0))
+
+    @property
+    def interpolation_bound_m(self) -> float:
+        """Δx⁴/384 · Σ a_k Ω_k⁴: the Hermite cubic's error bound with max|z⁗| bounded term by term."""
+        p = self.profile
+        return self.spacing_m ** 4 / 384 * float(np.sum(p.amplitudes_m * p.wavenumbers_rad_per_m ** 4))
+
+    def _cover(self, low_m: float, high_m: float) -> None:
+        low, high = int(np.floor(low_m / self.spacing_m)) - 1, int(np.floor(high_m / self.spacing_m)) + 2
+        count = self.heights.shape[1]
+        first = self.first_node if count else low
+        new_first = min(first, low - (self.extension_nodes if low < first else 0))
+        new_end = max(first + count, high + (self.extension_nodes if high > first + count else 0))
+        before, after = np.arange(new_first, first), np.arange(first + count, new_end)
+        parts = [_nodes(self.profile, before * self.spacing_m), (self.heights, self.slopes),
+                 _nodes(self.profile, after * self.spacing_m)]
+        self.heights = np.concatenate([z for z, _ in parts], axis=1)
+        self.slopes = np.concatenate([dz for _, dz in parts], axis=1)
+        self.first_node = new_first
+
+    def heights_m(self, positions_m: np.ndarray) -> np.ndarray:
+        """As :meth:`TrackProfile.heights_m`: (2, len(positions))."""
+        x = np.ascontiguousarray(np.asarray(positions_m, float).reshape(-1))
+        out, covered = _hermite(self.heights, self.slopes, self.first_node, self.spacing_m, x)
+        if not covered:
+            self._cover(float(x.min()), float(x.max()))
+            out, covered = _hermite(self.heights, self.slopes, self.first_node, self.spacing_m, x)
+        return out
+
+
+def _nodes(profile: TrackProfile, positions_m: np.ndarray):
+    x = np.ascontiguousarray(positions_m, dtype=float)
+    return _harmonic_sum_and_slope(profile.wavenumbers_rad_per_m, profile.amplitudes_m, profile.phases_rad, x)
+
+
+@njit(cache=True, boundscheck=False)
+def _harmonic_sum_and_slope(wavenumbers, amplitudes, phases, positions):
+    heights = np.zeros((phases.shape[0], positions.shape[0]))
+    slopes = np.zeros((phases.shape[0], positions.shape[0]))
+    for rail in range(phases.shape[0]):
+        for i in range(positions.shape[0]):
+            total, slope = 0.0, 0.0
+            for k in range(wavenumbers.shape[0]):
+                angle = wavenumbers[k] * positions[i] + phases[rail, k]
+                total += amplitudes[k] * np.cos(angle)
+                slope -= amplitudes[k] * wavenumbers[k] * np.sin(angle)
+            heights[rail, i] = total
+            slopes[rail, i] = slope
+    return heights, slopes
+
+
+@njit(cache=True, boundscheck=False)
+def _hermite(heights, slopes, first_node, spacing, positions):
+    """The interpolated heights, and False (the heights unset) if a position lies outside the table."""
+    out = np.empty((heights.shape[0], positions.shape[0]))
+    for i in range(positions.shape[0]):
+        t = positions[i] / spacing
+        node = np.floor(t)
+        u = t - node
+        j = int(node) - first_node
+        if j < 0 or j + 1 >= heights.shape[1]:
+            return out, False
+        h00, h10 = (1 + 2 * u) * (1 - u) ** 2, u * (1 - u) ** 2 * spacing
+        h01, h11 = u * u * (3 - 2 * u), u * u * (u - 1) * spacing
+        for rail in range(heights.shape[0]):
+            out[rail, i] = (h00 * heights[rail, j] + h10 * slopes[rail, j] + h01 * heights[rail, j + 1]
+                            + h11 * slopes[rail, j + 1])
+    return out, True

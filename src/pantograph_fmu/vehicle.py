@@ -117,10 +117,8 @@ class Vehicle:
 
     def contact_forces_N(self, q: np.ndarray, rail_heights_m: np.ndarray):
         """Wheel–rail forces P [N] (compression positive, 0 when lifted) and their stiffnesses dP/dδ [N/m]."""
-        compression = self.static_deflection_m + rail_heights_m - self.contact_rows @ q
-        pressed = np.maximum(compression, 0.0)
-        force = (pressed / self.hertz_G_m_per_N23) ** 1.5
-        return force, 1.5 * np.sqrt(pressed) / self.hertz_G_m_per_N23 ** 1.5
+        return _hertz(self.contact_rows, np.asarray(q, float), np.asarray(rail_heights_m, float),
+                      self.static_deflection_m, self.hertz_G_m_per_N23)
 
     def base_motion(self, q: np.ndarray, v: np.ndarray):
         """Pose (x, z, θ) and velocity of the pantograph's base frame, in the pantograph's coordinates.
@@ -226,21 +224,43 @@ def step(vehicle: Vehicle, scheme: GeneralizedAlpha, state: VehicleState, rail_h
          max_iterations: int = 30) -> VehicleState:
     """Advance by ``scheme.h`` with each wheel's rail height (8,) at the end of the step (Newton on the
     contacts), under a generalized ``external_load_N`` (17,) held over the step (default none)."""
-    m, c, k = vehicle.mass_kg, vehicle.damping_Ns_per_m, vehicle.stiffness_N_per_m
-    d_pred, v_pred = scheme.predict(state.q, state.v, state.a)
-    external = np.zeros(COORDINATES) if external_load_N is None else external_load_N
-    known = scheme.rhs(lambda x: m * x, lambda x: c @ x, lambda x: k @ x, state.q, state.v, state.a, d_pred,
-                       v_pred, external, state.contact_load_N + external)
-    c_m, c_c, c_k = scheme.effective_coefficients()
-    k_eff = np.diag(c_m * m) + c_c * c + c_k * k
-    q, load, iterations = _contact_newton(k_eff, known, c_k, vehicle.contact_rows, d_pred,
-                                          np.asarray(rail_heights_m, float), vehicle.static_deflection_m,
-                                          vehicle.hertz_G_m_per_N23, vehicle.static_wheel_load_N, tolerance_m,
-                                          max_iterations)
+    external = np.zeros(COORDINATES) if external_load_N is None else np.asarray(external_load_N, float)
+    q, v, a, load, iterations = _step(vehicle.mass_kg, vehicle.damping_Ns_per_m, vehicle.stiffness_N_per_m,
+                                      vehicle.contact_rows, state.q, state.v, state.a, state.contact_load_N,
+                                      external, np.asarray(rail_heights_m, float), scheme.alpha_m, scheme.alpha_f,
+                                      scheme.beta, scheme.gamma, scheme.h, vehicle.static_deflection_m,
+                                      vehicle.hertz_G_m_per_N23, vehicle.static_wheel_load_N, tolerance_m,
+                                      max_iterations)
     if iterations < 0:
         raise RuntimeError(f"vehicle step at t = {state.time_s:.6f} s did not converge")
-    v, a = scheme.correct(q, d_pred, v_pred)
     return VehicleState(state.time_s + scheme.h, q, v, a, load)
+
+
+@njit(cache=True)
+def _step(m, c, k, rows, q0, v0, a0, contact_load0, external, rail_heights_m, alpha_m, alpha_f, beta, gamma, h,
+          static_deflection_m, hertz_G, static_load_N, tolerance_m, max_iterations):
+    """One step of ``modelkit.integrators.GeneralizedAlpha`` (its predict, rhs and correct, the same
+    formulas) with the contact Newton: q, v, a, the contact load and the iterations (−1: failed).
+    Compiled: in numpy the step's dozen small array operations cost ≈ 40 µs of call overhead."""
+    c_m, c_c, c_k = (1 - alpha_m) / (beta * h * h), (1 - alpha_f) * gamma / (beta * h), 1 - alpha_f
+    d_pred = q0 + h * v0 + (h * h * (0.5 - beta)) * a0
+    v_pred = v0 + (h * (1 - gamma)) * a0
+    known = (c_k * external + m * (c_m * d_pred - alpha_m * a0) + alpha_f * (contact_load0 + external)
+             - alpha_f * (k @ q0) + c @ (c_c * d_pred - c_k * v_pred - alpha_f * v0))
+    k_eff = c_c * c + c_k * k
+    for i in range(m.shape[0]):
+        k_eff[i, i] += c_m * m[i]
+    q, load, iterations = _contact_newton(k_eff, known, c_k, rows, d_pred, rail_heights_m, static_deflection_m,
+                                          hertz_G, static_load_N, tolerance_m, max_iterations)
+    a1 = (q - d_pred) / (beta * h * h)
+    return q, v_pred + (gamma * h) * a1, a1, load, iterations
+
+
+@njit(cache=True)
+def _hertz(rows, q, rail_heights_m, static_deflection_m, hertz_G):
+    """The Hertz law of ``Vehicle.contact_forces_N`` (compiled: it is an output of every step)."""
+    pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
+    return (pressed / hertz_G) ** 1.5, 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
 
 
 @njit(cache=True)

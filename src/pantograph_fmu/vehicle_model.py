@@ -52,15 +52,16 @@ from modelkit.model import StepMayShrink, StepSizeCache
 
 from .head_roll import ANGLE, RATE, HeadRoll
 from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
-from .multibody.model import ground_load, point_positions
+from .multibody.model import ground_load, spring_tensions
 from .multibody.pantograph import ELECTROMAGNETIC_INPUTS, LOADED_BODIES, Pantograph, build, static_characteristic
-from .track import TrackProfile
+from .track import TabulatedTrack, TrackProfile
 from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on, step as vehicle_step
 
 STEPPERS_KEPT = 4
 # External loads on the pantograph (the force-table FMUs' outputs), the multibody system's input names:
 # x along the pantograph's x axis (from the lower-arm pivot towards the knee), z upwards, at the centre of mass.
 EXTERNAL_INPUTS = tuple(f"{body}_{kind}" for body in LOADED_BODIES for kind in ("force_x_N", "force_z_N", "moment_Nm"))
+LOAD_INPUTS = (*EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS)
 # The head's roll coordinate's inputs (out of the chain's plane).
 ROLL_INPUTS = ("lateral_position_m", "head_rolling_moment_Nm")
 INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS, *ROLL_INPUTS)
@@ -92,6 +93,15 @@ def _finite(inputs, name: str) -> float:
     return value
 
 
+def _finite_values(inputs, names) -> list:
+    """The inputs' values by name, refused with the name of one that is not a finite number."""
+    values = [inputs[name] for name in names]
+    if not all(map(math.isfinite, values)):
+        for name in names:
+            _finite(inputs, name)
+    return values
+
+
 def _placed_on(q: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Body coordinates (x, z, θ) given in the base frame, moved rigidly with the base's pose (x, z, θ)."""
     bodies = q.reshape(-1, 3).copy()
@@ -118,6 +128,8 @@ class PantographVehicleModel:
 
     def __init__(self, pantograph: Pantograph, vehicle: Vehicle, track: TrackProfile, p):
         self.p, self.pantograph, self.vehicle, self.track = p, pantograph, vehicle, track
+        self.rails = TabulatedTrack(track, p["track.table_spacing_m"])
+        self.wheel_of_wheelset = np.arange(WHEELS) // 2
         self.vehicle_enabled = bool(p["vehicle.enabled"])
         self.reaction_enabled = self.vehicle_enabled and bool(p["vehicle.pantograph_reaction"])
         self.roll = HeadRoll.from_parameters(p)
@@ -130,12 +142,16 @@ class PantographVehicleModel:
         contact = s.input_index("contact_force_N")
         self.head_body, self.contact_offset = int(s.force_body[contact]), s.force_s[contact].copy()
         self.lower_arm, self.upper_arm = s.body("lower_arm"), s.body("upper_arm")
+        self._input_template = pantograph.inputs(0.0)           # the drive torque
+        self._contact_input = s.input_index("contact_force_N")
+        self._load_inputs = np.array([s.input_index(name) for name in LOAD_INPUTS])
         # every input but the drive comes from outside the pantograph and its base (wire, air, field)
         self.from_outside = np.array([name != "drive_torque_Nm" for name in s.input_names])
         suspension = [i for i, name in enumerate(s.spring_names) if name.startswith("suspension_")]
-        self.suspension = np.array(suspension)
+        self.suspension = np.array(suspension, np.int64)
         self.nominal_height_m = p["drive.nominal_working_height_m"]
         self._last_vehicle_step = None   # (state stepped from, h, result): a fixed-point iteration repeats it
+        self._last_base_motion = None
         # the static force at the ends of the working range, and the stiffness -dF/dW there (level base)
         low, high, dw = p["working_range.lowest_m"], p["working_range.highest_m"], 1e-3
         forces, _ = static_characteristic(pantograph, [low, low + dw, high - dw, high])
@@ -165,16 +181,26 @@ class PantographVehicleModel:
         """Each wheel's rail height (8,), wheels as ``Vehicle.contact_rows`` (wheelset i // 2, left then right)."""
         v = self.vehicle
         wheelsets = position_m + v.leading_wheelset_ahead_m - v.wheel_delay_m[::2]
-        return self.track.heights_m(wheelsets)[v.wheel_rail, np.arange(WHEELS) // 2]
+        return self.rails.heights_m(wheelsets)[v.wheel_rail, self.wheel_of_wheelset]
 
     def base_motion(self, vehicle: VehicleState | None):
+        """The base's pose and velocity (``Vehicle.base_motion``; at rest at 0 without the vehicle)."""
         if vehicle is None:
             return np.zeros(3), np.zeros(3)
-        return self.vehicle.base_motion(vehicle.q, vehicle.v)
+        last = self._last_base_motion
+        if last is not None and last[0] is vehicle:      # a step's and its outputs' (states are values)
+            return last[1]
+        motion = self.vehicle.base_motion(vehicle.q, vehicle.v)
+        self._last_base_motion = (vehicle, motion)
+        return motion
 
-    def _pantograph_inputs(self, inputs, force_N: float) -> np.ndarray:
-        return self.pantograph.inputs(force_N, **{name: _finite(inputs, name)
-                                                  for name in (*EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS)})
+    def _pantograph_inputs(self, inputs, force_N: float):
+        """The pantograph's input vector under ``force_N``, and the lateral position and rolling moment."""
+        *loads, lateral_m, moment_Nm = _finite_values(inputs, (*LOAD_INPUTS, *ROLL_INPUTS))
+        u = self._input_template.copy()
+        u[self._contact_input] = force_N
+        u[self._load_inputs] = loads
+        return u, lateral_m, moment_Nm
 
     def _base_load(self, pantograph: State, u: np.ndarray, pose: np.ndarray, head_roll: np.ndarray) -> np.ndarray:
         """The pantograph's load on its base (Fx, Fz, M about the mounting point, M_roll)."""
@@ -229,8 +255,7 @@ class PantographVehicleModel:
         (top_N, bottom_N), (top_k, bottom_k) = self.range_forces_N, self.range_stiffness_N_per_m
         held = min(max(force, top_N), bottom_N)
         beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
-        u = self._pantograph_inputs(inputs, held)
-        lateral_m, moment_Nm = _finite(inputs, "lateral_position_m"), _finite(inputs, "head_rolling_moment_Nm")
+        u, lateral_m, moment_Nm = self._pantograph_inputs(inputs, held)
         rails = vehicle = None
         if self.vehicle_enabled:
             x, dx = self.position_m(t, t), RAIL_SLOPE_STEP_M
@@ -264,8 +289,7 @@ class PantographVehicleModel:
                              f"{abs(state.beyond_range_m):.3f} m {'above' if state.beyond_range_m > 0 else 'below'} "
                              f"its working range (working_range.*)")
         force = _finite(inputs, "contact_force_N")
-        u = self._pantograph_inputs(inputs, force)
-        lateral_m, moment_Nm = _finite(inputs, "lateral_position_m"), _finite(inputs, "head_rolling_moment_Nm")
+        u, lateral_m, moment_Nm = self._pantograph_inputs(inputs, force)
         vehicle, rails = (None, None) if state.vehicle is None else \
             self._vehicle_step(state.vehicle, state.base_load, t, h, state.start_time_s)
         pose, velocity = self.base_motion(vehicle)
@@ -283,17 +307,7 @@ class PantographVehicleModel:
 
     def _suspension_force_N(self, q: np.ndarray, v: np.ndarray) -> float:
         """The head suspension's total compression force (both spring-dampers: the planar chain's)."""
-        s, k = self.pantograph.system, self.suspension
-        ends, rates = [], []
-        for bodies, offsets in ((s.spring_a[k], s.spring_sa[k]), (s.spring_b[k], s.spring_sb[k])):
-            position, arm = point_positions(s, q, bodies, offsets)
-            body_v = v.reshape(-1, 3)[bodies]
-            ends.append(position)
-            rates.append(body_v[:, :2] + body_v[:, 2:] * np.column_stack([-arm[:, 1], arm[:, 0]]))
-        d, rate = ends[1] - ends[0], rates[1] - rates[0]
-        length = np.hypot(d[:, 0], d[:, 1])
-        tension = s.spring_k[k] * (length - s.spring_free_m[k]) + s.spring_c[k] * np.sum(d * rate, axis=1) / length
-        return float(-tension.sum())
+        return -float(spring_tensions(self.pantograph.system, q, v, self.suspension).sum())
 
     def _contact_point(self, q: np.ndarray, v: np.ndarray | None = None):
         """Position (x, z) of the contact strip and its vertical velocity."""

@@ -139,6 +139,16 @@ class Stepper:
         self.max_iterations = max_iterations
         self.w = joint_rate_jacobian(system)[self.friction_joints]
         self.m = system.mass_diagonal
+        s, joints = system, self.friction_joints
+        # the kernel's system arguments, gathered once (a step's Python part is mostly argument passing)
+        self._system_arrays = (
+            s.mass_diagonal, s.gravity_force, s.rev_a, s.rev_b, s.rev_sa, s.rev_sb, s.pri_a, s.pri_b, s.pri_sa,
+            s.pri_sb, s.pri_normal, s.pri_angle_rad, s.driver_body, s.driver_s, s.driver_dir, s.spring_a,
+            s.spring_b, s.spring_sa, s.spring_sb, s.spring_k, s.spring_c, s.spring_free_m, s.torsion_a,
+            s.torsion_b, s.torsion_k, s.torsion_c, s.torsion_free_rad, s.force_body, s.force_s, s.force_dir,
+            s.torque_a, s.torque_b, joints, s.rev_friction_Nm[joints], s.rev_friction_m[joints])
+        self._zero_pose = np.zeros(3)
+        self._no_targets = np.zeros(0)
 
     # -- friction law -------------------------------------------------------------------------
     def _joint_reactions(self, multipliers: np.ndarray) -> np.ndarray:
@@ -211,12 +221,13 @@ class Stepper:
         return State(float(time_s), q, v, acc, acc.copy(), lam, torques)
 
     # -- one step -----------------------------------------------------------------------------
-    def step(self, state: State, h: float, inputs: np.ndarray, targets: np.ndarray = np.zeros(0),
+    def step(self, state: State, h: float, inputs: np.ndarray, targets: np.ndarray | None = None,
              base_pose: np.ndarray | None = None, base_velocity: np.ndarray | None = None) -> State:
         """The state after a step of ``h`` seconds with ``inputs``, the drivers' ``targets`` and
         the base's pose and velocity (default at rest at (0, 0, 0)) at their end-of-step values."""
         s, p, joints = self.system, self.scheme, self.friction_joints
         inputs = np.asarray(inputs, float)
+        targets = self._no_targets if targets is None else np.asarray(targets, float)
         if len(inputs) != len(s.input_names):
             raise ValueError(f"expected {len(s.input_names)} input values ({', '.join(s.input_names)}), "
                              f"got {len(inputs)}")
@@ -226,14 +237,10 @@ class Stepper:
             raise ValueError(f"the step must be positive (got {h} s)")
         q, v, acc, alg, lam, tau, iterations = kernels.generalized_alpha_step(
             state.q, state.v, state.acceleration, state.algorithmic_acceleration, state.multipliers_N,
-            state.friction_torque_Nm[joints], h, p.alpha_m, p.alpha_f, p.beta, p.gamma, inputs,
-            np.asarray(targets, float), np.zeros(3) if base_pose is None else np.asarray(base_pose, float),
-            np.zeros(3) if base_velocity is None else np.asarray(base_velocity, float), s.mass_diagonal, s.gravity_force, s.rev_a, s.rev_b, s.rev_sa, s.rev_sb,
-            s.pri_a, s.pri_b, s.pri_sa, s.pri_sb, s.pri_normal, s.pri_angle_rad, s.driver_body, s.driver_s,
-            s.driver_dir, s.spring_a, s.spring_b, s.spring_sa, s.spring_sb, s.spring_k, s.spring_c,
-            s.spring_free_m, s.torsion_a, s.torsion_b, s.torsion_k, s.torsion_c, s.torsion_free_rad,
-            s.force_body, s.force_s, s.force_dir, s.torque_a, s.torque_b, joints,
-            s.rev_friction_Nm[joints], s.rev_friction_m[joints], self.creep, self.tolerance_m, self.max_iterations)
+            state.friction_torque_Nm[joints], h, p.alpha_m, p.alpha_f, p.beta, p.gamma, inputs, targets,
+            self._zero_pose if base_pose is None else np.asarray(base_pose, float),
+            self._zero_pose if base_velocity is None else np.asarray(base_velocity, float),
+            *self._system_arrays, self.creep, self.tolerance_m, self.max_iterations)
         if iterations < 0:
             raise ConvergenceError(f"step at t = {state.time_s:.6f} s did not converge in "
                                    f"{self.max_iterations} iterations")

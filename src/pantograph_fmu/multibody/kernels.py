@@ -376,3 +376,26 @@ def ground_load(q, acc, mass, gravity, inputs, from_outside, force_body, force_s
         if from_outside[nf + k]:      # a torque between two bodies has no net moment
             moment += inputs[nf + k] * ((torque_b[k] < nb) - (torque_a[k] < nb))
     return fx, fz, moment
+
+
+@njit(cache=True, boundscheck=False)
+def spring_tensions(q, v, ground, ground_v, springs, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c,
+                    spring_free):
+    """The tension k (length − free length) + c d(length)/dt of each spring-damper in ``springs``
+    (the formula of ``force_terms``)."""
+    nb = q.shape[0] // 3
+    out = np.empty(springs.shape[0])
+    for i in range(springs.shape[0]):
+        k = springs[i]
+        a, b = spring_a[k], spring_b[k]
+        xa, za, ta = _pose(q, nb, a, ground)
+        xb, zb, tb = _pose(q, nb, b, ground)
+        ax, az = _arm(ta, spring_sa[k, 0], spring_sa[k, 1])
+        bx, bz = _arm(tb, spring_sb[k, 0], spring_sb[k, 1])
+        dx, dz = xb + bx - xa - ax, zb + bz - za - az
+        length = np.sqrt(dx * dx + dz * dz)
+        vax, vaz, wa = _pose(v, nb, a, ground_v)
+        vbx, vbz, wb = _pose(v, nb, b, ground_v)
+        rate = (dx * (vbx - wb * bz - vax + wa * az) + dz * (vbz + wb * bx - vaz - wa * ax)) / length
+        out[i] = spring_k[k] * (length - spring_free[k]) + spring_c[k] * rate
+    return out

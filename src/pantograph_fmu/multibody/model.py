@@ -473,3 +473,17 @@ def ground_load(system: System, q: np.ndarray, acceleration: np.ndarray, inputs:
     return kernels.ground_load(q, acceleration, system.mass_diagonal, system.gravity_force, np.asarray(inputs, float),
                                np.asarray(from_outside, np.bool_), system.force_body, system.force_s,
                                system.force_dir, system.torque_a, system.torque_b, np.asarray(origin, float))
+
+
+def spring_tensions(system: System, q: np.ndarray, v: np.ndarray, springs: np.ndarray, base_pose=None,
+                    base_velocity=None) -> np.ndarray:
+    """Tension [N] of the spring-dampers with the indices ``springs`` (positive: pulling their ends together).
+
+    >>> s = compile_system([Body("mass", 1.0, 0.1, (0.0, -1.2))], [],
+    ...                    [SpringDamper("hanger", None, (0.0, 0.0), "mass", (0.0, -1.2), 100.0, 2.0, 1.0)])
+    >>> [round(float(x), 9) for x in spring_tensions(s, s.reference_q, np.array([0.0, -0.5, 0.0]), np.array([0]))]
+    [21.0]
+    """
+    return kernels.spring_tensions(q, v, _base(base_pose), _base(base_velocity), np.asarray(springs, np.int64),
+                                   system.spring_a, system.spring_b, system.spring_sa, system.spring_sb,
+                                   system.spring_k, system.spring_c, system.spring_free_m)
