@@ -20,9 +20,11 @@ Sections:
    initialization included on both sides), the time loops' ratio, and the
    master's iterations per step. Hard target: whole-run ratio <= 1.5.
 6. The pantograph–vehicle model alone (``pantograph_fmu.vehicle_model``, everything on:
-   friction, vehicle, irregular track): the cost of one 1 ms step and of its parts
-   (pantograph, vehicle, track), and of a step repeated from the same state (what a
-   fixed-point iteration does). Aim: <= 50 us per step (reported, not enforced).
+   friction, vehicle with the pantograph's reaction, irregular track, the head's roll under a
+   moving stagger): the cost of one 1 ms step and of its parts (pantograph, vehicle, the
+   tabulated track against the harmonic sum it replaces, head roll and base load, outputs),
+   and of a step repeated from the same state (what a fixed-point iteration does).
+   Aim: <= 50 us per step (reported, not enforced).
 7. ``scenarios/multibody_160kmh.ssd`` (600 m at 160 km/h through the master): its
    real-time factor beside the EN 50318 co-simulation's of section 5, and the model's
    step against the co-simulation's cost per step (aim: at most a third of the
@@ -369,8 +371,8 @@ def measure_multibody_model():
 
     model = PantographVehicleModel.from_parameters(default_parameters(), log=None)
     h = 1e-3
-    loads = [{**dict.fromkeys(INPUTS, 0.0), "contact_force_N": 110.0 + 10.0 * np.sin(0.01 * i)}
-             for i in range(MULTIBODY_STEPS)]
+    loads = [{**dict.fromkeys(INPUTS, 0.0), "contact_force_N": 110.0 + 10.0 * np.sin(0.01 * i),
+              "lateral_position_m": 0.2 * np.sin(0.005 * i)} for i in range(MULTIBODY_STEPS)]
     start_state = model.initial_state(loads[0], 0.0)
 
     def run_steps():
@@ -390,12 +392,20 @@ def measure_multibody_model():
     u = model.pantograph.inputs(110.0)
     pose, velocity = model.base_motion(state.vehicle)
     rails = model.rail_heights_m(model.position_m(state.time_s, state.start_time_s))
+    wheelsets = 100.0 + model.vehicle.leading_wheelset_ahead_m - model.vehicle.wheel_delay_m[::2]
+
+    def roll_and_base_load():
+        roll = model.roll.step(scheme, state.head_roll, model.roll.load_Nm(0.2, 110.0, 0.0, 0.0))
+        return model._base_load(state.pantograph, u, pose, roll)
+
     return {
         "step_s": statistics.median(per_step),
         "pantograph_s": median_seconds_per_call(
             lambda: model.stepper.step(state.pantograph, h, u, base_pose=pose, base_velocity=velocity)),
         "vehicle_s": median_seconds_per_call(lambda: vehicle_step(model.vehicle, scheme, state.vehicle, rails)),
         "track_s": median_seconds_per_call(lambda: model.rail_heights_m(100.0)),
+        "harmonic_sum_s": median_seconds_per_call(lambda: model.track.heights_m(wheelsets)),
+        "roll_s": median_seconds_per_call(roll_and_base_load),
         "outputs_s": median_seconds_per_call(lambda: model.outputs(state)),
         "repeated_s": median_seconds_per_call(lambda: model.step(state, loads[0], state.time_s, h)),
     }
@@ -409,7 +419,9 @@ def print_multibody_model(m):
                                      f"{'reached' if us['step_s'] <= MULTIBODY_AIM_US else 'not reached'}"),
            ("  pantograph (multibody, friction)", f"{us['pantograph_s']:8.1f} us"),
            ("  vehicle (HHT, Newton on the contacts)", f"{us['vehicle_s']:8.1f} us"),
-           ("  track heights at the wheelsets", f"{us['track_s']:8.1f} us"),
+           ("  track heights at the wheelsets", f"{us['track_s']:8.1f} us   (tabulated; the harmonic sum it "
+                                                f"replaces: {us['harmonic_sum_s']:.1f} us)"),
+           ("  head roll and base load", f"{us['roll_s']:8.1f} us"),
            ("  outputs", f"{us['outputs_s']:8.1f} us"),
            ("a step repeated from the same state", f"{us['repeated_s']:8.1f} us   (the vehicle's step reused)")])
 

@@ -171,3 +171,24 @@ def test_a_contact_force_change_sinks_the_car_body_by_its_static_compliance():
     assert expected < -1e-6
     assert sunk[True] == pytest.approx(expected, rel=0.02)
     assert abs(sunk[False]) < 1e-12
+
+
+def test_the_head_velocity_is_the_rate_of_the_head_height_under_a_moving_stagger(smooth_fixed):
+    """The contact point sweeping the rolled strip at 0.3 m/s (0.4 m of stagger over a 60 m span at
+    160 km/h): the height's difference quotient against the mean of the velocities at both ends."""
+    model = smooth_fixed
+    t = np.arange(1, 1201) * H
+    stagger = 0.2 * np.sin(2 * np.pi * 0.37 * t)               # 0.46 m/s peak
+    force = 110.0 + 10.0 * np.sin(2 * np.pi * 1.3 * t)
+    state = model.initial_state(inputs(force[0], lateral_position_m=0.0), 0.0)
+    heights, velocities = [], []
+    for f, y in zip(force, stagger):
+        state = model.step(state, inputs(f, lateral_position_m=y), state.time_s, H)
+        out = model.outputs(state)
+        heights.append(out["head_height_m"])
+        velocities.append(out["head_velocity_m_per_s"])
+    heights, velocities = np.array(heights), np.array(velocities)
+    quotient, mean = np.diff(heights) / H, (velocities[1:] + velocities[:-1]) / 2
+    # 1e-4 of the peak velocity (without the sliding term, the contact point's lateral rate times the
+    # strip's tilt, 5e-2)
+    assert np.abs(quotient - mean).max() < 1e-3 * np.abs(velocities).max()

@@ -78,6 +78,7 @@ class RunningPantographVehicle(NamedTuple):
     rail_heights_m: np.ndarray | None   # under each wheel, at time_s (kept for the outputs)
     contact_force_N: float          # the contact force the state was reached under (end of step)
     lateral_position_m: float       # and the contact point's lateral position
+    lateral_velocity_m_per_s: float  # its mean rate over the step (the stagger's slope times the speed)
     head_roll: np.ndarray           # the head's roll (head_roll.HeadRoll's state array)
     base_load: np.ndarray           # the pantograph's load on the base (Fx, Fz, M, M_roll) less at_rest_load
     at_rest_load: np.ndarray        # that load in the initial state
@@ -279,7 +280,7 @@ class PantographVehicleModel:
                                            base_velocity=velocity)
         roll = self.roll.at_rest(self.roll.load_Nm(lateral_m, held, moment_Nm, self._body_roll(vehicle)[2]))
         at_rest_load = self._base_load(state, u, pose, roll)
-        return RunningPantographVehicle(state, vehicle, rails, float(force), lateral_m, roll, np.zeros(4),
+        return RunningPantographVehicle(state, vehicle, rails, float(force), lateral_m, 0.0, roll, np.zeros(4),
                                         at_rest_load, t, t, float(beyond_m))
 
     def step(self, state: RunningPantographVehicle, inputs, t: float, h: float) -> RunningPantographVehicle:
@@ -302,7 +303,8 @@ class PantographVehicleModel:
                               self.roll.load_Nm(lateral_m, force, moment_Nm, self._body_roll(vehicle)[2]))
         base_load = self._base_load(pantograph, u, pose, roll) - state.at_rest_load if self.reaction_enabled \
             else state.base_load
-        return RunningPantographVehicle(pantograph, vehicle, rails, float(force), lateral_m, roll, base_load,
+        return RunningPantographVehicle(pantograph, vehicle, rails, float(force), lateral_m,
+                                        (lateral_m - state.lateral_position_m) / h, roll, base_load,
                                         state.at_rest_load, state.time_s + h, state.start_time_s)
 
     def _suspension_force_N(self, q: np.ndarray, v: np.ndarray) -> float:
@@ -325,8 +327,10 @@ class PantographVehicleModel:
         pose, velocity = self.base_motion(vehicle)
         body_roll, body_roll_rate, _ = self._body_roll(vehicle)
         y, roll = state.lateral_position_m, state.head_roll
-        # the strip under the wire: the head rolled on its springs and with the car body (small angles)
-        rise, rise_rate = y * (roll[ANGLE] + body_roll), y * (roll[RATE] + body_roll_rate)
+        # the strip under the wire: the head rolled on its springs and with the car body (small angles);
+        # the rate also has the contact point sliding along the tilted strip
+        rise = y * (roll[ANGLE] + body_roll)
+        rise_rate = y * (roll[RATE] + body_roll_rate) + state.lateral_velocity_m_per_s * (roll[ANGLE] + body_roll)
         half = 0.5 * self._suspension_force_N(m.q, m.v)
         left, right = self.roll.spring_forces_N(roll)
         c, s = math.cos(pose[2]), math.sin(pose[2])
