@@ -57,13 +57,19 @@ def test_model_description(fmus):
                                   ("head_height_m", "output", "m"), ("head_velocity_m_per_s", "output", "m/s"),
                                   ("pantograph_position_m", "output", "m"), ("speed_m_per_s", "output", "m/s"),
                                   ("head_moment_Nm", "input", "N.m"), ("wheel_rail_force_N[8]", "output", "N"),
-                                  ("working_height_m", "output", "m"), ("base_pitch_rad", "output", "rad")]:
+                                  ("working_height_m", "output", "m"), ("base_pitch_rad", "output", "rad"),
+                                  ("head_electromagnetic_force_N", "input", "N"),
+                                  ("frame_electromagnetic_force_N", "input", "N"),
+                                  ("head_rolling_moment_Nm", "input", "N.m"), ("head_roll_rad", "output", "rad"),
+                                  ("suspension_force_left_N", "output", "N"), ("base_vertical_load_N", "output", "N"),
+                                  ("base_pitching_moment_Nm", "output", "N.m")]:
         assert v[name].causality == causality and v[name].unit == unit, name
     for body in ("head", "upper_arm", "lower_arm"):
         assert all(f"{body}_{kind}" in v for kind in ("force_x_N", "force_z_N", "moment_Nm"))
     # every entry of the parameter file, the switches with their types
     assert all(name in v and v[name].causality == "parameter" for name in default_parameters())
     assert v["friction.enabled"].type == v["vehicle.enabled"].type == v["track.smooth"].type == "Boolean"
+    assert v["vehicle.pantograph_reaction"].type == "Boolean"
     assert v["track.seed"].type == "Integer" and v["run.speed_kmh"].unit == "km/h"
     assert float(v["contact_force_N"].start) == default_parameters()["initial.contact_force_N"]
 
