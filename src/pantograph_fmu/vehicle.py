@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from modelkit.integrators import GeneralizedAlpha
+from pantograph_fmu.multibody.kernels import lu_factor, lu_solve
 from pantograph_fmu.multibody.model import GRAVITY_M_PER_S2
 
 CAR_BODY, BOGIES, WHEELSETS = 0, (3, 6), (9, 11, 13, 15)     # index of each body's first coordinate
@@ -263,21 +264,45 @@ def _hertz(rows, q, rail_heights_m, static_deflection_m, hertz_G):
     return (pressed / hertz_G) ** 1.5, 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
 
 
-@njit(cache=True)
+@njit(cache=True, boundscheck=False)
 def _contact_newton(k_eff, known, c_k, rows, q_start, rail_heights_m, static_deflection_m, hertz_G, static_load_N,
                     tolerance_m, max_iterations):
     """Newton on K_eff q = known + c_k Bᵀ (P(q) − P₀) (the contact law of ``Vehicle.contact_forces_N``):
-    q, the contact load Bᵀ (P − P₀) at q, and the iterations (−1: no convergence). Compiled: in numpy
-    the ≈ 3 iterations of a step cost ≈ 150 µs of call overhead."""
+    q, the contact load Bᵀ (P − P₀) at q, and the iterations (−1: no convergence). Compiled, in loops
+    (17 coordinates, 8 wheels: BLAS and LAPACK calls would cost more than their work)."""
+    n, wheels = q_start.shape[0], rows.shape[0]
     q = q_start.copy()
+    matrix = np.empty((n, n))
+    force, stiffness = np.empty(wheels), np.empty(wheels)
     for iteration in range(1, max_iterations + 1):
-        pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
-        force = (pressed / hertz_G) ** 1.5
-        stiffness = 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
-        load = rows.T @ (force - static_load_N)
-        dq = np.linalg.solve(k_eff + c_k * (rows.T * stiffness) @ rows, k_eff @ q - known - c_k * load)
-        q = q - dq
+        _hertz_at(rows, q, rail_heights_m, static_deflection_m, hertz_G, force, stiffness)
+        residual = k_eff @ q - known
+        for w in range(wheels):
+            excess = c_k * (force[w] - static_load_N)
+            for i in range(n):
+                residual[i] -= rows[w, i] * excess
+        matrix[:, :] = k_eff
+        for w in range(wheels):
+            for i in range(n):
+                if rows[w, i] != 0.0:
+                    ri = c_k * stiffness[w] * rows[w, i]
+                    for j in range(n):
+                        matrix[i, j] += ri * rows[w, j]
+        dq = lu_solve(matrix, lu_factor(matrix), residual)
+        q -= dq
         if np.abs(dq).max() <= tolerance_m:
-            pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
-            return q, rows.T @ ((pressed / hertz_G) ** 1.5 - static_load_N), iteration
+            _hertz_at(rows, q, rail_heights_m, static_deflection_m, hertz_G, force, stiffness)
+            return q, rows.T @ (force - static_load_N), iteration
     return q, np.zeros_like(q), -1
+
+
+@njit(cache=True, boundscheck=False)
+def _hertz_at(rows, q, rail_heights_m, static_deflection_m, hertz_G, force, stiffness):
+    """The Hertz law into ``force`` and ``stiffness`` (8,)."""
+    for w in range(rows.shape[0]):
+        compression = static_deflection_m + rail_heights_m[w]
+        for i in range(q.shape[0]):
+            compression -= rows[w, i] * q[i]
+        pressed = max(compression, 0.0)
+        force[w] = (pressed / hertz_G) ** 1.5
+        stiffness[w] = 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
