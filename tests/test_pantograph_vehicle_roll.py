@@ -148,11 +148,11 @@ def test_the_load_on_the_base_at_rest_is_weight_and_contact_force_with_their_mom
 
 
 def test_a_contact_force_change_sinks_the_car_body_by_its_static_compliance():
-    """Smooth track: the contact force raised 20 N over 1 s (the head follows quasi-statically, the
-    linkage stuck by friction), then held: the roof settles where the vehicle's linear stiffness puts
-    it under the pantograph's extra load (20 N down at the strip, with its moment), computed by linear
-    algebra. Without the reaction the roof stays put."""
-    rise_N, ramp, hold = 20.0, 1000, 5000
+    """Smooth track: the contact force raised 4 N over 1 s (the head follows quasi-statically, the
+    linkage stuck by friction: below its 5 N half-width), then held: the roof settles where the
+    vehicle's linear stiffness puts it under the pantograph's extra load (4 N down at the strip, with
+    its moment), computed by linear algebra. Without the reaction the roof stays put."""
+    rise_N, ramp, hold = 4.0, 1000, 5000
     sunk = {}
     for reaction in (True, False):
         model = model_with(track__smooth=True, vehicle__pantograph_reaction=reaction,
@@ -163,13 +163,18 @@ def test_a_contact_force_change_sinks_the_car_body_by_its_static_compliance():
             state = model.step(state, inputs(110.0 + rise_N * min(1.0, (i + 1) / ramp)), state.time_s, H)
             heights.append(model.outputs(state)["base_height_m"])
         sunk[reaction] = np.mean(heights[-1000:])
+        # the load on the roof is an output either way: 4 N more than at the start
+        start = model.outputs(model.initial_state(inputs(110.0), 0.0))["base_vertical_load_N"]
+        assert model.outputs(state)["base_vertical_load_N"] - start == pytest.approx(rise_N, abs=0.5)
     vehicle = model.vehicle
     out = model.outputs(state)
     strip_x = configuration(model.p, out["lower_arm_angle_rad"])["points"]["contact"][0]
     load = vehicle.base_load_N(np.array([0.0, -rise_N, -rise_N * strip_x, 0.0]))
     expected = vehicle.roof_row @ np.linalg.solve(vehicle.linear_stiffness_N_per_m(), load)
     assert expected < -1e-6
-    assert sunk[True] == pytest.approx(expected, rel=0.02)
+    assert abs(out["lower_arm_angle_rad"] - model.outputs(model.initial_state(inputs(110.0), 0.0))[
+        "lower_arm_angle_rad"]) < 1e-5                           # the linkage stuck
+    assert sunk[True] == pytest.approx(expected, rel=5e-3)
     assert abs(sunk[False]) < 1e-12
 
 

@@ -66,6 +66,7 @@ LOAD_INPUTS = (*EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS)
 ROLL_INPUTS = ("lateral_position_m", "head_rolling_moment_Nm")
 INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS, *ROLL_INPUTS)
 BODY_ROLL = CAR_BODY + 2
+NO_LOAD = np.zeros(4)       # the base load the vehicle sees with vehicle.pantograph_reaction false
 WHEELS = 8
 RAIL_SLOPE_STEP_M = 1e-3    # central difference of the rail profile (shortest wavelength 3 m: error ~ 1e-7)
 
@@ -81,6 +82,7 @@ class RunningPantographVehicle(NamedTuple):
     lateral_velocity_m_per_s: float  # its mean rate over the step (the stagger's slope times the speed)
     head_roll: np.ndarray           # the head's roll (head_roll.HeadRoll's state array)
     base_load: np.ndarray           # the pantograph's load on the base (Fx, Fz, M, M_roll) less at_rest_load
+                                    # (the car body's over the next step with vehicle.pantograph_reaction)
     at_rest_load: np.ndarray        # that load in the initial state
     time_s: float
     start_time_s: float
@@ -138,7 +140,7 @@ class PantographVehicleModel:
         self.hht_alpha = p["solver.hht_alpha"]
         self.stepper = Stepper(pantograph.system, scheme_parameters("hht", hht_alpha=self.hht_alpha),
                                friction=pantograph.friction)
-        self.vehicle_schemes = StepSizeCache(STEPPERS_KEPT)
+        self.schemes = StepSizeCache(STEPPERS_KEPT)     # modelkit's HHT-α by step: the vehicle's, the roll's
         s = pantograph.system
         contact = s.input_index("contact_force_N")
         self.head_body, self.contact_offset = int(s.force_body[contact]), s.force_s[contact].copy()
@@ -216,10 +218,12 @@ class PantographVehicleModel:
         """The vehicle one step on under the pantograph's ``base_load`` at the step's start, and the rails
         under its wheels (it does not depend on the step's contact force, so a step repeated from the same
         state, as a fixed-point iteration does, is the last one's: the same numbers)."""
+        if not self.reaction_enabled:
+            base_load = NO_LOAD
         last = self._last_vehicle_step
         if last is not None and last[0] is vehicle and last[1] == h and np.array_equal(last[2], base_load):
             return last[3]
-        scheme = self.vehicle_schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
+        scheme = self.schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
         rails = self.rail_heights_m(self.position_m(t + h, start_time_s))
         load = self.vehicle.base_load_N(base_load) if self.reaction_enabled else None
         try:
@@ -298,11 +302,10 @@ class PantographVehicleModel:
             pantograph = self.stepper.step(state.pantograph, h, u, base_pose=pose, base_velocity=velocity)
         except ConvergenceError as err:
             raise StepMayShrink(str(err)) from None
-        scheme = self.vehicle_schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
+        scheme = self.schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
         roll = self.roll.step(scheme, state.head_roll,
                               self.roll.load_Nm(lateral_m, force, moment_Nm, self._body_roll(vehicle)[2]))
-        base_load = self._base_load(pantograph, u, pose, roll) - state.at_rest_load if self.reaction_enabled \
-            else state.base_load
+        base_load = self._base_load(pantograph, u, pose, roll) - state.at_rest_load
         return RunningPantographVehicle(pantograph, vehicle, rails, float(force), lateral_m,
                                         (lateral_m - state.lateral_position_m) / h, roll, base_load,
                                         state.at_rest_load, state.time_s + h, state.start_time_s)
