@@ -118,8 +118,10 @@ class Vehicle:
 
     def contact_forces_N(self, q: np.ndarray, rail_heights_m: np.ndarray):
         """Wheel–rail forces P [N] (compression positive, 0 when lifted) and their stiffnesses dP/dδ [N/m]."""
-        return _hertz(self.contact_rows, np.asarray(q, float), np.asarray(rail_heights_m, float),
-                      self.static_deflection_m, self.hertz_G_m_per_N23)
+        force, stiffness = np.empty(len(self.contact_rows)), np.empty(len(self.contact_rows))
+        _hertz_at(self.contact_rows, np.asarray(q, float), np.asarray(rail_heights_m, float),
+                  self.static_deflection_m, self.hertz_G_m_per_N23, force, stiffness)
+        return force, stiffness
 
     def base_motion(self, q: np.ndarray, v: np.ndarray):
         """Pose (x, z, θ) and velocity of the pantograph's base frame, in the pantograph's coordinates.
@@ -257,13 +259,6 @@ def _step(m, c, k, rows, q0, v0, a0, contact_load0, external, rail_heights_m, al
     return q, v_pred + (gamma * h) * a1, a1, load, iterations
 
 
-@njit(cache=True)
-def _hertz(rows, q, rail_heights_m, static_deflection_m, hertz_G):
-    """The Hertz law of ``Vehicle.contact_forces_N`` (compiled: it is an output of every step)."""
-    pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
-    return (pressed / hertz_G) ** 1.5, 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
-
-
 @njit(cache=True, boundscheck=False)
 def _contact_newton(k_eff, known, c_k, rows, q_start, rail_heights_m, static_deflection_m, hertz_G, static_load_N,
                     tolerance_m, max_iterations):
@@ -298,7 +293,8 @@ def _contact_newton(k_eff, known, c_k, rows, q_start, rail_heights_m, static_def
 
 @njit(cache=True, boundscheck=False)
 def _hertz_at(rows, q, rail_heights_m, static_deflection_m, hertz_G, force, stiffness):
-    """The Hertz law into ``force`` and ``stiffness`` (8,)."""
+    """The Hertz law P = (δ/G)^{3/2} and dP/dδ into ``force`` and ``stiffness`` (8,), compression
+    δ = δ₀ + z_rail − B q, 0 for a lifted wheel."""
     for w in range(rows.shape[0]):
         compression = static_deflection_m + rail_heights_m[w]
         for i in range(q.shape[0]):
