@@ -9,7 +9,7 @@ body back (``vehicle.pantograph_reaction``): its load on the base by the balance
 (``multibody.model.ground_load``: vertical and longitudinal force, pitching moment; and the head
 suspension's rolling moment), less the load at rest at the start (the vehicle's equilibrium carries
 the pantograph standing), held over the next vehicle step. One step behind (1 ms against the car
-body's 1-1.3 Hz modes) keeps the vehicle's step a function of the state it starts from, which a
+body's 0.8-1.3 Hz modes) keeps the vehicle's step a function of the state it starts from, which a
 fixed-point iteration repeats without stepping the vehicle again.
 
 Catenary side, as the EN 50318 Pantograph FMU: input ``contact_force_N`` (end of step), outputs
