@@ -345,3 +345,57 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
     v1 = v_pred + (gamma * h) * a1
     acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
     return q1, v1, acc1, a1, lam * beta_p, tau * beta_p, iterations
+
+
+@njit(cache=True, boundscheck=False)
+def ground_load(q, acc, mass, gravity, inputs, from_outside, force_body, force_s, force_dir, torque_a, torque_b,
+                origin):
+    """The system's load (Fx, Fz, moment about ``origin``) on the ground: the outside forces (gravity,
+    the inputs flagged ``from_outside``: their reactions are not on the ground) less the inertia forces,
+    Σ F − Σ m q̈; the ground takes the rest (joint reactions, the inputs acting from it)."""
+    nb = q.shape[0] // 3
+    fx, fz, moment = 0.0, 0.0, 0.0
+    for b in range(nb):
+        x, z = q[3 * b] - origin[0], q[3 * b + 1] - origin[1]
+        gx = gravity[3 * b] - mass[3 * b] * acc[3 * b]
+        gz = gravity[3 * b + 1] - mass[3 * b + 1] * acc[3 * b + 1]
+        fx += gx
+        fz += gz
+        moment += gravity[3 * b + 2] - mass[3 * b + 2] * acc[3 * b + 2] + x * gz - z * gx
+    nf = force_body.shape[0]
+    for k in range(nf):
+        if not from_outside[k]:
+            continue
+        b = force_body[k]
+        bx, bz = _arm(q[3 * b + 2], force_s[k, 0], force_s[k, 1])
+        ex, ez = inputs[k] * force_dir[k, 0], inputs[k] * force_dir[k, 1]
+        fx += ex
+        fz += ez
+        moment += (q[3 * b] + bx - origin[0]) * ez - (q[3 * b + 1] + bz - origin[1]) * ex
+    for k in range(torque_b.shape[0]):
+        if from_outside[nf + k]:      # a torque between two bodies has no net moment
+            moment += inputs[nf + k] * ((torque_b[k] < nb) - (torque_a[k] < nb))
+    return fx, fz, moment
+
+
+@njit(cache=True, boundscheck=False)
+def spring_tensions(q, v, ground, ground_v, springs, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c,
+                    spring_free):
+    """The tension k (length − free length) + c d(length)/dt of each spring-damper in ``springs``
+    (the formula of ``force_terms``)."""
+    nb = q.shape[0] // 3
+    out = np.empty(springs.shape[0])
+    for i in range(springs.shape[0]):
+        k = springs[i]
+        a, b = spring_a[k], spring_b[k]
+        xa, za, ta = _pose(q, nb, a, ground)
+        xb, zb, tb = _pose(q, nb, b, ground)
+        ax, az = _arm(ta, spring_sa[k, 0], spring_sa[k, 1])
+        bx, bz = _arm(tb, spring_sb[k, 0], spring_sb[k, 1])
+        dx, dz = xb + bx - xa - ax, zb + bz - za - az
+        length = np.sqrt(dx * dx + dz * dz)
+        vax, vaz, wa = _pose(v, nb, a, ground_v)
+        vbx, vbz, wb = _pose(v, nb, b, ground_v)
+        rate = (dx * (vbx - wb * bz - vax + wa * az) + dz * (vbz + wb * bx - vaz - wa * ax)) / length
+        out[i] = spring_k[k] * (length - spring_free[k]) + spring_c[k] * rate
+    return out
