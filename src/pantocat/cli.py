@@ -6,6 +6,9 @@
                  [--via fmu]
     pantocat catenary presag [--json FILE] [--set NAME=VALUE ...]
     pantocat study sensitivity [--speed KMH ...] [--json FILE] [--markdown FILE] [--set NAME=VALUE ...]
+    pantocat study speeds SCENARIO --speeds KMH ... [--out DIR] [--speed-parameter COMPONENT.NAME] [--stop-time S]
+    pantocat study ablation SCENARIO [--speed KMH] [--seeds N] [--out DIR] [--stop-time S]
+    pantocat report DIR [--html FILE]
 
 ``--set`` names carry the model as a prefix: ``catenary.contact_wire.tension_N=18000``,
 ``pantograph.uplift.static_force_N=110``. Output folders (``--out``) follow
@@ -251,6 +254,60 @@ def run_study_sensitivity(args) -> int:
     return status
 
 
+def _assignments(texts) -> dict:
+    return dict(parse_assignment(text) for text in texts)
+
+
+def _check_stop_time(stop_time) -> None:
+    if stop_time is not None and not (math.isfinite(stop_time) and stop_time > 0):
+        raise UsageError(f"--stop-time must be a finite, positive number of seconds (got {stop_time})")
+
+
+def run_study_speeds(args) -> int:
+    from .speed_study import format_markdown, run_speed_study
+
+    _check_stop_time(args.stop_time)
+    out = args.out if args.out is not None else Path("out") / f"{args.scenario.stem}_speeds"
+    rows = run_speed_study(args.scenario, args.speeds, out, speed_parameter_name=args.speed_parameter,
+                           overrides=_assignments(args.set), stop_time=args.stop_time, overwrite=args.overwrite,
+                           progress=not args.no_progress)
+    print(format_markdown(rows))
+    print(f"results in {out}")
+    return EXIT_DONE if all(row["status"] == "complete" for row in rows) else EXIT_NOT_PASSED
+
+
+def run_study_ablation(args) -> int:
+    from .ablation import format_markdown, run_ablation
+
+    _check_stop_time(args.stop_time)
+    out = args.out if args.out is not None else Path("out") / f"{args.scenario.stem}_ablation"
+    rows = run_ablation(args.scenario, out, speed_kmh=args.speed, seeds=args.seeds,
+                        speed_parameter_name=args.speed_parameter, overrides=_assignments(args.set),
+                        stop_time=args.stop_time, overwrite=args.overwrite, progress=not args.no_progress)
+    full = next(row for row in rows if row["case"] == "full")
+    print(format_markdown(rows, full["seeds"] or 0))
+    print(f"results in {out}")
+    return EXIT_DONE if all(row["status"] in ("complete", "not applicable") for row in rows) else EXIT_NOT_PASSED
+
+
+def run_report(args) -> int:
+    from .report import write_report
+
+    path = write_report(args.folder, args.html)
+    print(f"report in {path}")
+    return EXIT_DONE
+
+
+def seed_count(text: str) -> int:
+    try:
+        count = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expects a number of seeds, got {text!r}") from None
+    if count < 1:
+        raise argparse.ArgumentTypeError(f"expects at least 1 seed (got {count})")
+    return count
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pantocat", description="Pantograph–catenary interaction simulator.")
     parser.add_argument("--version", action="version", version=f"pantocat {__version__}")
@@ -306,7 +363,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_set(presag)
     presag.set_defaults(handler=run_catenary_presag)
 
-    study = commands.add_parser("study", help="parameter studies with the standalone model")
+    study = commands.add_parser("study", help="parameter studies (sensitivity: the standalone model; speeds, "
+                                              "ablation: co-simulated scenarios)")
     studies = study.add_subparsers(dest="study", required=True, metavar="STUDY")
     sensitivity = studies.add_parser("sensitivity", help="EN 50318 statistics with one open value or modelling "
                                                          "choice changed at a time (the README's table)")
@@ -316,6 +374,39 @@ def build_parser() -> argparse.ArgumentParser:
     add_set(sensitivity)
     sensitivity.add_argument("--no-progress", action="store_true", help="no progress messages")
     sensitivity.set_defaults(handler=run_study_sensitivity)
+
+    def add_scenario_study(sub, what: str):
+        sub.add_argument("scenario", type=Path, metavar="SCENARIO", help="the SSP scenario (.ssd)")
+        sub.add_argument("--out", type=Path, metavar="DIR", help=f"where to write {what} and every run's folder "
+                                                                  f"(default out/<scenario>_{sub.prog.split()[-1]})")
+        add_overwrite(sub)
+        sub.add_argument("--speed-parameter", metavar="COMPONENT.NAME",
+                         help="the parameter that sets the speed (default: run.speed_kmh of the component that has it)")
+        sub.add_argument("--set", action="append", default=[], metavar="COMPONENT.PARAMETER=VALUE",
+                         help="override an FMU parameter in every run (repeatable)")
+        sub.add_argument("--stop-time", type=float, metavar="S", help="simulated time each run stops at [s]")
+        sub.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+    speeds = studies.add_parser("speeds", help="a scenario at several speeds: one table of the contact-force "
+                                               "statistics, a plot of each against the speed")
+    add_scenario_study(speeds, "speeds.csv, speeds.md, speeds.png")
+    speeds.add_argument("--speeds", nargs="+", type=positive_speed, required=True, metavar="KMH",
+                        help="the running speeds in km/h, e.g. --speeds 120 160 200")
+    speeds.set_defaults(handler=run_study_speeds)
+
+    ablation = studies.add_parser("ablation", help="the full model, then each physical domain removed in turn "
+                                                   "(derived SSP scenarios), over several track seeds")
+    add_scenario_study(ablation, "the derived scenarios, ablation.csv, ablation.md, ablation.png")
+    ablation.add_argument("--speed", type=positive_speed, default=160.0, metavar="KMH",
+                          help="running speed in km/h (default 160)")
+    ablation.add_argument("--seeds", type=seed_count, default=3, metavar="N",
+                          help="track seeds 1..N per case (parameter track.seed; default 3)")
+    ablation.set_defaults(handler=run_study_ablation)
+
+    report = commands.add_parser("report", help="one self-contained HTML page for a run, a study or a sweep folder")
+    report.add_argument("folder", type=Path, metavar="DIR", help="the folder pantocat run, study or sweep wrote")
+    report.add_argument("--html", type=Path, metavar="FILE", help="where to write the page (default DIR/report.html)")
+    report.set_defaults(handler=run_report)
     return parser
 
 

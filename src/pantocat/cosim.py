@@ -165,7 +165,7 @@ def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = No
     notify = notify or (lambda text: None)
     folder = OutputFolder(out_dir, "run", overwrite=overwrite)
     report = folder.summary
-    report.update(scenario=str(scenario_path), warnings=[])
+    report.update(scenario=str(scenario_path), overrides=overrides, settings=dict(settings or {}), warnings=[])
     stage = "reading the scenario"
     try:
         with master.read_scenario(scenario_path) as scenario:

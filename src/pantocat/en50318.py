@@ -135,12 +135,7 @@ def statistics(result) -> dict[str, float]:
     (115.0, 0.0, 3.0)
     """
     history = result.history
-    x0, x1 = analysed_section(result.n_spans, result.span_length_m)
-    position = history["position_m"].to_numpy()
-    # (positions are x0 + v·t in one solver and summed steps in another)
-    inside = (position >= x0 - SECTION_SLACK_M) & (position <= x1 + SECTION_SLACK_M)
-    if not inside.any():
-        raise ValueError(f"the run has no samples in the analysed section {x0:g}–{x1:g} m")
+    inside = _inside_section(result)
     raw = history["contact_force_N"].to_numpy()
     filtered = lowpass(raw, result.time_step_s)[inside]
     mean = float(filtered.mean())
@@ -158,6 +153,64 @@ def statistics(result) -> dict[str, float]:
     }
 
 
+# Further statistics of the contact force over the analysed section, beyond the standard's eight
+# (studies compare them; EN 50318:2002 gives them no acceptance range).
+FURTHER_QUANTITIES = ("peak_to_peak_N", "contact_loss_count", "contact_loss_longest_s")
+
+
+def contact_losses(raw_force, time_step_s: float) -> tuple[int, float]:
+    """The number of contact losses in a raw (unfiltered) force series and the longest one [s].
+
+    A loss is a run of consecutive samples with a raw force of zero (or below): each sample
+    stands for one time step. Counted on the raw force only: the 20 Hz filter's overshoot
+    can take a filtered force below zero while the pantograph never left the wire.
+
+    >>> contact_losses([100.0, 0.0, 0.0, 50.0, 0.0, 80.0, 0.0], 1e-3)
+    (3, 0.002)
+    >>> contact_losses([120.0, 110.0], 1e-3)
+    (0, 0.0)
+    """
+    lost = np.asarray(raw_force, dtype=float) <= 0.0
+    edges = np.diff(np.concatenate(([0], lost.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    longest = int((ends - starts).max()) if starts.size else 0
+    return int(starts.size), longest * time_step_s
+
+
+def further_statistics(result) -> dict[str, float]:
+    """FURTHER_QUANTITIES of a run (as :func:`statistics` takes it): the filtered force's
+    peak-to-peak over the analysed section, and the contact losses of the raw force there.
+
+    >>> import pandas as pd
+    >>> from types import SimpleNamespace
+    >>> t = np.arange(0.0, 4.0, 1e-3)
+    >>> force = np.full(t.size, 115.0)
+    >>> force[2000:2004] = 0.0  # 4 ms lost at x = 120 m, inside the analysed 60-180 m
+    >>> history = pd.DataFrame({"time": t, "position_m": 60.0 * t, "contact_force_N": force})
+    >>> run = SimpleNamespace(history=history, time_step_s=1e-3, n_spans=4, span_length_m=60.0)
+    >>> further = further_statistics(run)
+    >>> further["contact_loss_count"], round(further["contact_loss_longest_s"], 6)
+    (1, 0.004)
+    """
+    inside = _inside_section(result)
+    raw = result.history["contact_force_N"].to_numpy()
+    filtered = lowpass(raw, result.time_step_s)[inside]
+    count, longest_s = contact_losses(raw[inside], result.time_step_s)
+    return {"peak_to_peak_N": float(filtered.max() - filtered.min()),
+            "contact_loss_count": count, "contact_loss_longest_s": longest_s}
+
+
+def _inside_section(result) -> np.ndarray:
+    """Which samples of the run's history lie in the analysed section (both ends included)."""
+    x0, x1 = analysed_section(result.n_spans, result.span_length_m)
+    position = result.history["position_m"].to_numpy()
+    # (positions are x0 + v·t in one solver and summed steps in another)
+    inside = (position >= x0 - SECTION_SLACK_M) & (position <= x1 + SECTION_SLACK_M)
+    if not inside.any():
+        raise ValueError(f"the run has no samples in the analysed section {x0:g}–{x1:g} m")
+    return inside
+
+
 def check(stats: Mapping[str, float], speed_kmh: float) -> dict[str, bool] | None:
     """Which quantities lie in their accepted range (ends included) at ``speed_kmh``.
 
@@ -168,20 +221,24 @@ def check(stats: Mapping[str, float], speed_kmh: float) -> dict[str, bool] | Non
     {'std_N': False, 'contact_loss_percent': True}
     >>> check({"std_N": 33.0}, 200) is None
     True
+    >>> check({"peak_to_peak_N": 80.0}, 250)  # a quantity the standard gives no range for
+    {}
     """
     ranges = ranges_for(speed_kmh)
     if ranges is None:
         return None
-    return {key: bool(ranges[key][0] <= value <= ranges[key][1]) for key, value in stats.items()}
+    return {key: bool(ranges[key][0] <= value <= ranges[key][1]) for key, value in stats.items() if key in ranges}
 
 
 def verdicts(result, speed_kmh: float) -> dict:
-    """EN 50318 statistics of a run (standalone or co-simulated), its ranges and the checks."""
+    """EN 50318 statistics of a run (standalone or co-simulated), its ranges and the checks,
+    and the further statistics (FURTHER_QUANTITIES, no ranges)."""
     stats = statistics(result)
     ranges = ranges_for(speed_kmh)
     checks = check(stats, speed_kmh)
     return {
         "statistics": stats,
+        "further_statistics": further_statistics(result),
         "ranges": None if ranges is None else {key: list(bounds) for key, bounds in ranges.items()},
         "checks": checks,
         "pass": None if checks is None else all(checks.values()),

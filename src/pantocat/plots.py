@@ -31,8 +31,9 @@ from .standalone import support_column
 _SECTION_COLOUR = "#f2d98c"
 
 
-def _new_figure() -> Figure:
-    figure = Figure(figsize=(10, 4.5), dpi=120, layout="constrained")
+def new_figure(figsize=(10, 4.5)) -> Figure:
+    """A figure on its own Agg canvas (no pyplot state)."""
+    figure = Figure(figsize=figsize, dpi=120, layout="constrained")
     FigureCanvasAgg(figure)
     return figure
 
@@ -50,7 +51,7 @@ def plot_contact_force(result, path, speed) -> None:
     filtered = lowpass(raw, result.time_step_s)
     x0, x1 = analysed_section(result.n_spans, result.span_length_m)
 
-    figure = _new_figure()
+    figure = new_figure()
     axes = figure.add_subplot()
     axes.axvspan(x0, x1, color=_SECTION_COLOUR, alpha=0.5, zorder=0,
                  label=f"analysed section {x0:g}–{x1:g} m")
@@ -72,7 +73,7 @@ def plot_support_uplift(result, path) -> None:
     x = history["position_m"].to_numpy()
     x0, x1 = analysed_section(result.n_spans, result.span_length_m)
 
-    figure = _new_figure()
+    figure = new_figure()
     axes = figure.add_subplot()
     axes.axvspan(x0, x1, color=_SECTION_COLOUR, alpha=0.5, zorder=0, label="analysed section")
     _mark_supports(axes, result)

@@ -50,6 +50,9 @@ LABELS = {
     "min_N": "actual minimum [N]",
     "uplift_support_max_mm": "max uplift at support [mm]",
     "contact_loss_percent": "contact loss [%]",
+    "peak_to_peak_N": "peak to peak [N]",
+    "contact_loss_count": "contact losses (raw force)",
+    "contact_loss_longest_s": "longest contact loss [s]",
 }
 
 
