@@ -1,6 +1,7 @@
 """The ablation study: the full model, then each physical domain removed in turn.
 
-``pantocat study ablation SCENARIO [--speed 160] [--seeds N] [--out DIR]``. Each case
+``pantocat study ablation SCENARIO [--speed 160] [--seeds N] [--out DIR]``, every run over
+the distance the scenario's own run covers (see :mod:`pantocat.speed_study`). Each case
 (:data:`CASES`) is an SSP scenario derived from the given one (:func:`master.derive_scenario`):
 a component dropped with its connections, or a parameter bound. The parts are found in
 whichever component has them: a component by its FMU's model identifier or its name, a
@@ -33,7 +34,8 @@ import pandas as pd
 import master
 
 from .outputs import OutputFolder
-from .study_runs import STATISTICS, check_parameter, parameters_named, run_case, speed_parameter
+from .study_runs import (STATISTICS, check_parameter, parameters_named, run_case, same_distance_stop_time,
+                         speed_parameter)
 
 SEED_PARAMETER = "track.seed"
 FULL = "full"
@@ -83,8 +85,10 @@ def variant(scenario, case: Case) -> tuple[list[str], dict[str, Any]] | str:
 
 def run_ablation(scenario_path: Path, out_dir: Path, *, speed_kmh: float | None = 160.0, seeds: int = 1,
                  speed_parameter_name: str | None = None, overrides: dict | None = None,
-                 stop_time: float | None = None, overwrite: bool = False, progress: bool = True) -> list[dict]:
-    """Run every case of :data:`CASES` over the seeds into ``out_dir``; return the case rows (:data:`COLUMNS`).
+                 stop_time: float | None = None, overwrite: bool = False,
+                 progress: bool = True) -> tuple[list[dict], int]:
+    """Run every case of :data:`CASES` over the seeds into ``out_dir``; return the case rows
+    (:data:`COLUMNS`) and the number of seeds per case.
 
     ``speed_kmh`` None: the scenario's own speed. Unusable input is refused before the first run.
     """
@@ -97,7 +101,10 @@ def run_ablation(scenario_path: Path, out_dir: Path, *, speed_kmh: float | None 
         for name in overrides:
             check_parameter(scenario, name, "--set")
         if speed_kmh is not None:
-            overrides[speed_parameter(scenario, speed_parameter_name)] = float(speed_kmh)
+            parameter = speed_parameter(scenario, speed_parameter_name)
+            overrides[parameter] = float(speed_kmh)
+            if stop_time is None:  # the distance of the scenario's own run
+                stop_time = same_distance_stop_time(scenario, parameter, float(speed_kmh))
         seed_parameters = parameters_named(scenario, SEED_PARAMETER)
         changes = {case.name: variant(scenario, case) for case in CASES}
     taken = [name for name in seed_parameters if name in overrides]
@@ -137,13 +144,13 @@ def run_ablation(scenario_path: Path, out_dir: Path, *, speed_kmh: float | None 
                     print(f"  {name}: {row['status']}" + (f" ({row['reason']})" if row["reason"] else ""),
                           file=sys.stderr)
     except BaseException as err:
-        _write_tables(folder, changes, runs)
+        _write_tables(folder, changes, runs, len(seed_list))
         folder.finish("interrupted" if isinstance(err, KeyboardInterrupt) else "failed",
                       f"{err or 'interrupted'} (after {len(runs)} runs)")
         raise
-    rows = _write_tables(folder, changes, runs)
+    rows = _write_tables(folder, changes, runs, len(seed_list))
     folder.finish("complete")
-    return rows
+    return rows, len(seed_list)
 
 
 def case_rows(changes: dict, runs: list[dict]) -> list[dict]:
@@ -172,10 +179,18 @@ def case_rows(changes: dict, runs: list[dict]) -> list[dict]:
             continue
         mine = [run for run in runs if run["case"] == case.name]
         done = [run for run in mine if run["status"] == "complete"]
-        problems = sorted({f"{run['status']}: {run['reason']}" for run in mine if run["status"] != "complete"})
-        row.update(seeds=len(done), reason="; ".join(problems) or None,
-                   status="complete" if done and not problems else ("partial" if done else
-                                                                     (mine[0]["status"] if mine else "not run")))
+        others = [run for run in mine if run["status"] != "complete"]
+        statuses = sorted({run["status"] for run in others})
+        reasons = "; ".join(dict.fromkeys(str(run["reason"]) for run in others)) or None
+        if not mine:
+            row.update(status="not run", reason="the study stopped before this case")
+        elif not others:
+            row.update(status="complete")
+        elif done:
+            row.update(status="partial", reason=f"{len(others)} of {len(mine)} runs {'/'.join(statuses)}: {reasons}")
+        else:
+            row.update(status=statuses[0] if len(statuses) == 1 else "failed", reason=reasons)
+        row["seeds"] = len(done)
         for key in ("mean_N", "std_N"):
             values = [run[key] for run in done]
             deltas = [run[key] - full[run["seed"]][key] for run in done if run["seed"] in full]
@@ -191,7 +206,7 @@ def _mean_and_spread(values: list[float]) -> tuple[float | None, float | None]:
     return float(np.mean(values)), (float(np.std(values, ddof=1)) if len(values) > 1 else None)
 
 
-def _write_tables(folder: OutputFolder, changes: dict, runs: list[dict]) -> list[dict]:
+def _write_tables(folder: OutputFolder, changes: dict, runs: list[dict], seeds: int) -> list[dict]:
     rows = case_rows(changes, runs)
     folder.summary["cases"] = rows
     table = pd.DataFrame(rows, columns=list(COLUMNS))
@@ -199,7 +214,6 @@ def _write_tables(folder: OutputFolder, changes: dict, runs: list[dict]) -> list
     run_columns = ["case", "seed", *STATISTICS, "status", "reason", "wall_time_s", "folder", "command"]
     run_table = pd.DataFrame([{key: run.get(key) for key in run_columns} for run in runs], columns=run_columns)
     folder.write("ablation_runs.csv", lambda path: run_table.to_csv(path, index=False))
-    seeds = max((row["seeds"] or 0 for row in rows if row["case"] == FULL), default=0)
     text = format_markdown(rows, seeds)
     folder.write("ablation.md", lambda path: path.write_text(text, encoding="utf-8"))
     if any(row["delta_mean_N"] is not None for row in rows if row["case"] != FULL):

@@ -281,11 +281,10 @@ def run_study_ablation(args) -> int:
 
     _check_stop_time(args.stop_time)
     out = args.out if args.out is not None else Path("out") / f"{args.scenario.stem}_ablation"
-    rows = run_ablation(args.scenario, out, speed_kmh=args.speed, seeds=args.seeds,
-                        speed_parameter_name=args.speed_parameter, overrides=_assignments(args.set),
-                        stop_time=args.stop_time, overwrite=args.overwrite, progress=not args.no_progress)
-    full = next(row for row in rows if row["case"] == "full")
-    print(format_markdown(rows, full["seeds"] or 0))
+    rows, seeds = run_ablation(args.scenario, out, speed_kmh=args.speed, seeds=args.seeds,
+                               speed_parameter_name=args.speed_parameter, overrides=_assignments(args.set),
+                               stop_time=args.stop_time, overwrite=args.overwrite, progress=not args.no_progress)
+    print(format_markdown(rows, seeds))
     print(f"results in {out}")
     return EXIT_DONE if all(row["status"] in ("complete", "not applicable") for row in rows) else EXIT_NOT_PASSED
 

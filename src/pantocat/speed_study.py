@@ -2,11 +2,13 @@
 
 ``pantocat study speeds SCENARIO --speeds 120 160 200 [--out DIR]`` runs the scenario
 once per speed (the speed is a parameter of the pantograph component: ``run.speed_kmh``
-of whichever component has it, or ``--speed-parameter``) and writes, in ``DIR``:
+of whichever component has it, or ``--speed-parameter``), each run over the distance
+the scenario's own run covers (its stop time scaled by its own speed over the run's;
+``--stop-time`` instead stops every run at that time), and writes, in ``DIR``:
 
 - ``speeds.csv``: one row per speed, ``speed_kmh`` then the statistics under the names of
   the EN 50318 report (:data:`pantocat.study_runs.STATISTICS`), then the run's ``status``,
-  ``reason``, ``wall_time_s`` and ``folder``;
+  ``reason``, ``stop_time_s``, ``wall_time_s`` and ``folder``;
 - ``speeds.md``: the same as a Markdown table, one column per speed;
 - ``speeds.png``: each statistic against the speed;
 - one folder per speed (``160kmh/``) as ``pantocat run`` writes it;
@@ -23,10 +25,10 @@ import pandas as pd
 import master
 
 from .outputs import OutputFolder
-from .study_runs import STATISTICS, check_parameter, run_case, speed_parameter
+from .study_runs import STATISTICS, check_parameter, run_case, same_distance_stop_time, speed_parameter
 from .validation import LABELS
 
-COLUMNS = ("speed_kmh", *STATISTICS, "status", "reason", "wall_time_s", "folder")
+COLUMNS = ("speed_kmh", *STATISTICS, "status", "reason", "stop_time_s", "wall_time_s", "folder")
 
 
 def run_speed_study(scenario_path: Path, speeds_kmh, out_dir: Path, *, speed_parameter_name: str | None = None,
@@ -46,6 +48,8 @@ def run_speed_study(scenario_path: Path, speeds_kmh, out_dir: Path, *, speed_par
         parameter = speed_parameter(scenario, speed_parameter_name)
         for name in overrides:
             check_parameter(scenario, name, "--set")
+        stop_times = {speed: stop_time if stop_time is not None else same_distance_stop_time(scenario, parameter, speed)
+                      for speed in speeds}
     if parameter in overrides:
         raise ValueError(f"--set {parameter}: the speed study sets the speed; choose the speeds with --speeds")
     folder = OutputFolder(out_dir, "study speeds", overwrite=overwrite)
@@ -56,7 +60,7 @@ def run_speed_study(scenario_path: Path, speeds_kmh, out_dir: Path, *, speed_par
         for speed in speeds:
             run_folder = folder.file(f"{speed:g}kmh")
             row = {"speed_kmh": speed, **run_case(scenario_path, run_folder, {**overrides, parameter: speed},
-                                                   stop_time, progress)}
+                                                   stop_times[speed], progress)}
             rows.append(row)
             folder.save()
             if progress:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import master
 
-from .cosim import run_scenario
+from .cosim import parameter_value, run_scenario
 from .en50318 import FURTHER_QUANTITIES, QUANTITIES
 
 STATISTICS = QUANTITIES + FURTHER_QUANTITIES
@@ -58,6 +58,22 @@ def speed_parameter(scenario, explicit: str | None, name: str = "run.speed_kmh")
     return found[0]
 
 
+def same_distance_stop_time(scenario, parameter: str, speed_kmh: float) -> float | None:
+    """The stop time at which a run at ``speed_kmh`` covers the distance the scenario's own run does.
+
+    A scenario's stop time is chosen for its own speed (``parameter``'s bound value): the
+    EN 50318 runs end at the last support. At a higher speed the same stop time would run
+    the pantograph off the catenary, at a lower one short of its end. None: the scenario
+    gives no stop time.
+    """
+    experiment = scenario.default_experiment
+    if experiment.stop_time is None:
+        return None
+    component, name = scenario.split_name(parameter)
+    own_kmh = float(parameter_value(scenario, component, name, {}))
+    return experiment.start_time + (experiment.stop_time - experiment.start_time) * own_kmh / speed_kmh
+
+
 def rerun_command(scenario: Path, folder: Path, overrides: dict, stop_time: float | None) -> str:
     """The ``pantocat run`` command line that repeats one run of a study."""
     words = ["pantocat", "run", str(scenario), "--out", str(folder)]
@@ -81,7 +97,7 @@ def run_case(scenario: Path, folder: Path, overrides: dict, stop_time: float | N
     """
     row = {"status": "failed", "reason": None, "folder": folder.name, "scenario": str(scenario),
            "overrides": dict(overrides), "command": rerun_command(scenario, folder, overrides, stop_time),
-           "wall_time_s": None, **{key: None for key in STATISTICS}}
+           "stop_time_s": stop_time, "wall_time_s": None, **{key: None for key in STATISTICS}}
     try:
         report = run_scenario(scenario, folder, overrides, stop_time=stop_time, progress=progress,
                               notify=lambda text: print(f"  {folder.name}: {text}", file=sys.stderr))
