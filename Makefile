@@ -23,9 +23,11 @@ presag: $(VENV)/.installed
 	$(VENV)/bin/pantocat catenary presag --json out/presag.json
 
 # Debian's libtbb12: the runtime of Ecos (ecospy), one of the third-party importers the tests run.
+# Debian's chromium: the browser the report test renders `pantocat report` pages in (headless).
 system-deps:
-	@ldconfig -p | grep -q 'libtbb\.so\.12' || { apt-get update -qq && apt-get install -y -qq libtbb12; } \
-		|| { echo "error: the Ecos import tests need Debian's libtbb12 (apt-get install libtbb12)"; exit 1; }
+	@{ ldconfig -p | grep -q 'libtbb\.so\.12' && command -v chromium >/dev/null; } \
+		|| { apt-get update -qq && apt-get install -y -qq libtbb12 chromium; } \
+		|| { echo "error: the tests need Debian's libtbb12 (Ecos import) and chromium (report rendering): apt-get install libtbb12 chromium"; exit 1; }
 
 test: $(VENV)/.installed system-deps
 	$(VENV)/bin/python -m pytest -q -m "not slow"
