@@ -1,4 +1,4 @@
-"""Output folders: one policy for every command that writes one (run, validate, studies to come).
+"""Output folders: one policy for every command that writes one (run, validate, the studies).
 
 - An unusable folder is refused before any computation, with
   :class:`OutputFolderError` naming it: a path that is a file or lies under one,
