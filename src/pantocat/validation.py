@@ -41,6 +41,8 @@ from .plots import plot_contact_force, plot_support_uplift
 from .standalone import simulate
 
 CASE = "EN 50318:2002"
+# What a validation report gives of each run's evaluation (the further statistics are the studies')
+REPORTED = ("statistics", "ranges", "checks", "pass")
 LABELS = {
     "mean_N": "mean contact force [N]",
     "std_N": "standard deviation [N]",
@@ -66,8 +68,10 @@ def output_files(out_dir: Path, speed_kmh: float) -> dict[str, Path]:
 
 def evaluate_run(result, speed_kmh: float) -> dict:
     """The report entry of one finished standalone run."""
+    evaluation = en50318.verdicts(result, speed_kmh)
     return {"speed_kmh": speed_kmh, "via": "standalone", "wall_time_s": result.wall_time_s,
-            "simulated_time_s": result.simulated_time_s, **en50318.verdicts(result, speed_kmh)}
+            "simulated_time_s": result.simulated_time_s,
+            **{key: evaluation[key] for key in REPORTED}}
 
 
 def run_via_fmu(scenario: Path, assignments, catenary_params, pantograph_params, speed_kmh: float,
@@ -101,7 +105,7 @@ def run_via_fmu(scenario: Path, assignments, catenary_params, pantograph_params,
         report = run_scenario(scenario, target, overrides, stop_time=stop, progress=progress, overwrite=True)
     entry = {"speed_kmh": speed_kmh, "via": "fmu", "wall_time_s": report["wall_time_s"],
              "simulated_time_s": report["end_time"] - report["start_time"]}
-    entry.update({key: report["en50318"][key] for key in ("statistics", "ranges", "checks", "pass")})
+    entry.update({key: report["en50318"][key] for key in REPORTED})
     entry.update({"steps": report["steps"], "rejected_steps": report["rejected_steps"],
                   "replayed_steps": report["replayed_steps"], "iterations_per_step": report["iterations_per_step"]})
     return entry
