@@ -129,6 +129,32 @@ def test_cases_are_found_generically_or_reported_not_applicable(project_tree):
     assert changes["no_electromagnetics"] == "the scenario has no Electromagnetics component"
 
 
+def test_a_component_case_drops_that_component_wherever_the_scenario_has_it(project_tree, tmp_path):
+    """A scenario with an Aerodynamics component (here a second pantograph FMU under that name, feeding
+    nothing but fed the contact force): no_aerodynamics drops it and its connection, nothing else."""
+    source = project_tree / "scenarios" / "en50318_250kmh.ssd"
+    text = source.read_text(encoding="utf-8")
+    extra = ('<ssd:Component name="Aerodynamics" source="../fmus/Pantograph.fmu" type="application/x-fmu-sharedlibrary">'
+             '<ssd:Connectors><ssd:Connector name="contact_force_N" kind="input"><ssc:Real unit="N"/></ssd:Connector>'
+             '</ssd:Connectors></ssd:Component>')
+    text = text.replace("</ssd:Elements>", extra + "</ssd:Elements>", 1)
+    text = text.replace("</ssd:Connections>", '<ssd:Connection startElement="Catenary" startConnector="contact_force_N" '
+                        'endElement="Aerodynamics" endConnector="contact_force_N"/></ssd:Connections>', 1)
+    text = text.replace('order="Catenary Pantograph"', 'order="Catenary Pantograph Aerodynamics"')
+    with_aero = project_tree / "scenarios" / "with_aerodynamics.ssd"
+    with_aero.write_text(text, encoding="utf-8")
+    case = next(case for case in ablation.CASES if case.name == "no_aerodynamics")
+    with master.read_scenario(with_aero) as scenario:
+        assert len(scenario.connections) == 5
+        drop, bindings = ablation.variant(scenario, case)
+    assert (drop, bindings) == (["Aerodynamics"], {})
+    target = master.derive_scenario(with_aero, tmp_path / "no_aerodynamics.ssd", drop=drop)
+    with master.read_scenario(target) as derived, master.read_scenario(source) as original:
+        assert list(derived.components) == list(original.components)
+        assert [str(c) for c in derived.connections] == [str(c) for c in original.connections]
+        assert derived.settings == original.settings
+
+
 def test_a_run_at_another_speed_covers_the_scenarios_distance(project_tree):
     with master.read_scenario(project_tree / "scenarios" / "en50318_250kmh.ssd") as scenario:
         assert scenario.default_experiment.stop_time == 8.64  # 600 m at 250 km/h
