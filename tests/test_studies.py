@@ -286,6 +286,12 @@ def test_bad_ablation_input_exits_2(project_tree, tmp_path, capsys, options, nam
     assert not (tmp_path / "never").exists()
 
 
+def test_an_ablation_of_a_packed_scenario_is_refused_before_any_run(project_tree, tmp_path, capsys):
+    packed = master.archive.pack(project_tree / "scenarios" / "en50318_250kmh.ssd", tmp_path / "en50318.ssp")
+    assert main(["study", "ablation", str(packed), "--out", str(tmp_path / "never")]) == 2
+    assert ".ssd" in capsys.readouterr().err and not (tmp_path / "never").exists()
+
+
 @pytest.mark.slow
 def test_multibody_ablation_over_seeds(project_tree, tmp_path):
     """Every applicable case of the multibody scenario over two track seeds (10 runs of 0.3 s)."""

@@ -96,6 +96,9 @@ def run_ablation(scenario_path: Path, out_dir: Path, *, speed_kmh: float | None 
         raise ValueError(f"--seeds: expects a number of seeds of at least 1 (got {seeds})")
     if speed_kmh is not None and not (math.isfinite(speed_kmh) and speed_kmh > 0):
         raise ValueError(f"--speed: expects a positive speed in km/h (got {speed_kmh})")
+    if Path(scenario_path).suffix.lower() != ".ssd":
+        raise ValueError(f"{scenario_path}: the ablation study derives its variants from an .ssd file "
+                         "(unpack a .ssp archive first)")
     overrides = dict(overrides or {})
     with master.read_scenario(scenario_path) as scenario:
         for name in overrides:
@@ -120,17 +123,28 @@ def run_ablation(scenario_path: Path, out_dir: Path, *, speed_kmh: float | None 
         print(f"pantocat: note: no component of {scenario_path} has a parameter {SEED_PARAMETER}: "
               "one run per case", file=sys.stderr)
     runs = folder.summary["runs"]
+    scenarios = {}  # every variant written before the first run: one the master refuses stops the study early
     try:
         for case in CASES:
             change = changes[case.name]
             if isinstance(change, str):
                 continue
-            case_scenario = scenario_path
+            scenarios[case.name] = scenario_path
             if case.name != FULL:
                 drop, bindings = change
-                case_scenario = folder.file(f"{case.name}.ssd")
-                master.derive_scenario(scenario_path, case_scenario, drop=drop, bindings=bindings,
+                scenarios[case.name] = folder.file(f"{case.name}.ssd")
+                master.derive_scenario(scenario_path, scenarios[case.name], drop=drop, bindings=bindings,
                                        description=f"ablation case {case.name}: without {case.what}")
+    except BaseException as err:
+        folder.finish("interrupted" if isinstance(err, KeyboardInterrupt) else "failed",
+                      f"{err or 'interrupted'} (while deriving the variants)")
+        raise
+    folder.save()
+    try:
+        for case in CASES:
+            case_scenario = scenarios.get(case.name)
+            if case_scenario is None:
+                continue
             for seed in seed_list:
                 run_overrides = dict(overrides)
                 if seed is not None:
