@@ -292,9 +292,8 @@ def test_an_ablation_of_a_packed_scenario_is_refused_before_any_run(project_tree
     assert ".ssd" in capsys.readouterr().err and not (tmp_path / "never").exists()
 
 
-@pytest.mark.slow
 def test_multibody_ablation_over_seeds(project_tree, tmp_path):
-    """Every applicable case of the multibody scenario over two track seeds (10 runs of 0.3 s)."""
+    """Every applicable case of the multibody scenario over two track seeds (10 runs of 0.3 s, ≈ 13 s)."""
     out = tmp_path / "study"
     assert main(["study", "ablation", str(project_tree / "scenarios" / "multibody_160kmh.ssd"), "--seeds", "2",
                  "--stop-time", "0.3", "--out", str(out), "--no-progress"]) == 1  # too short for statistics
