@@ -12,6 +12,7 @@
     pantocat pantograph draw --out FILE.png | characteristic --out FILE.png [--csv FILE]
                  | identify [--json FILE] [--out-dir DIR]   (each [--set NAME=VALUE ...])
     pantocat report DIR [--html FILE]
+    pantocat aero table --out FILE.csv | calibrate | sensitivity [--set aero.NAME=VALUE|multibody.NAME=VALUE ...]
 
 ``--set`` names carry the model as a prefix: ``catenary.contact_wire.tension_N=18000``,
 ``pantograph.uplift.static_force_N=110``. Output folders (``--out``) follow
@@ -38,7 +39,7 @@ from catenary_fmu.statics import ShapeFindingError
 from master import MasterError, ScenarioError
 from modelkit.parameters import parse_assignment
 
-from . import __version__, pantograph_figures, parameter_sets
+from . import __version__, aero, pantograph_figures, parameter_sets
 from .cosim import run_scenario
 from .en50318 import analysed_section
 from .interrupts import exit_status, handling_signals, received
@@ -463,6 +464,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("folder", type=Path, metavar="DIR", help="the folder pantocat run, study or sweep wrote")
     report.add_argument("--html", type=Path, metavar="FILE", help="where to write the page (default DIR/report.html)")
     report.set_defaults(handler=run_report)
+
+    aero.add_command(commands, add_set)
     return parser
 
 

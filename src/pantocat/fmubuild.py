@@ -11,7 +11,7 @@ For each model the slave script is staged under a module name no other FMU or bu
 uses (``pantocat_<model>_<bundle id>``), next to its bundle: the model package and
 ``modelkit`` (sources, parameter file, readme; their absolute imports of each other
 made relative, as the bundle imports them as subpackages of a package of its own),
-files the model makes for it at the build (``ModelSpec.generated``: the electromagnetic force table), a
+files the model makes for it at the build (``ModelSpec.generated``: the electromagnetic and aerodynamic force tables), a
 manifest of their SHA-256 digests and the bundle id, a digest of all of it. pythonfmu builds the FMU from that; then
 ``modelDescription.xml`` is rewritten with what pythonfmu leaves out: units and
 ``UnitDefinitions``, min/max of the parameters, the ``ModelStructure`` (Outputs
@@ -83,6 +83,9 @@ MODELS = {
     "Electromagnetics": ModelSpec("Electromagnetics", "em_fmu/fmu/electromagnetics_slave.py", ("em_fmu",),
                                   ("numpy", "scipy.interpolate"), ("numpy", "scipy"), "em_fmu/fmu/README.md",
                                   generated=(("em_fmu/force_table.csv", "em_fmu.table:write_default_table"),)),
+    "Aerodynamics": ModelSpec("Aerodynamics", "aero_fmu/fmu/aerodynamics_slave.py", ("aero_fmu",),
+                              ("numpy", "scipy.interpolate"), ("numpy", "scipy"), "aero_fmu/fmu/README.md",
+                              generated=(("aero_fmu/aerodynamics_table.csv", "aero_fmu.table:write_default_table"),)),
 }
 
 
