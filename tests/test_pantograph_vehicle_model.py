@@ -172,7 +172,7 @@ def test_bad_parameters_are_refused_with_their_names():
 def test_a_force_outside_the_working_range_continues_the_heights_and_cannot_start():
     """What an initialization loop may try: heights monotone and continuous through the range's ends."""
     model = model_with(track__smooth=True, vehicle__enabled=False, initial__use_contact_force_input=True)
-    top_N, bottom_N = model.range_forces_N
+    (top_N, bottom_N), _ = model.working_range_forces(model._pantograph_inputs(inputs(0.0), 0.0)[0])
     heights = [model.outputs(model.initial_state(inputs(f), 0.0))["head_height_m"]
                for f in (0.0, top_N - 1e-6, top_N + 1e-6, bottom_N - 1e-6, bottom_N + 1e-6, 300.0)]
     assert heights[1] == pytest.approx(heights[2], abs=1e-7) and heights[3] == pytest.approx(heights[4], abs=1e-7)
@@ -180,6 +180,22 @@ def test_a_force_outside_the_working_range_continues_the_heights_and_cannot_star
     assert heights[2] == pytest.approx(2.4 - 1.7, abs=1e-6) and heights[3] == pytest.approx(1.0 - 1.7, abs=1e-6)
     with pytest.raises(ModelError, match="above its working range"):
         model.step(model.initial_state(inputs(0.0), 0.0), inputs(0.0), 0.0, H)
+
+
+def test_the_working_range_moves_with_the_external_loads():
+    """The air's lift on the head (some 25 N at 160 km/h) raises the force the range's ends hold by
+    as much: a master's initialization loop then finds the equilibrium under the loads, inside the range."""
+    model = model_with(track__smooth=True, vehicle__enabled=False, initial__use_contact_force_input=True)
+    lift = 25.0
+    unloaded = model.working_range_forces(model._pantograph_inputs(inputs(0.0), 0.0)[0])
+    loaded = model.working_range_forces(model._pantograph_inputs(inputs(0.0, head_force_z_N=lift), 0.0)[0])
+    assert np.allclose(np.subtract(loaded[0], unloaded[0]), lift, atol=1e-3)   # at the head: virtual work 1:1
+    assert np.allclose(loaded[1], unloaded[1], rtol=1e-3)      # the stiffness is the linkage's
+    at_nominal = model.outputs(model.initial_state(inputs(110.0 + lift, head_force_z_N=lift), 0.0))
+    assert at_nominal["working_height_m"] == pytest.approx(1.7, abs=1e-6)
+    # beyond the loaded range's top the heights continue from its end (2.4 m), and a step is refused
+    above = model.outputs(model.initial_state(inputs(loaded[0][0] - 1.0, head_force_z_N=lift), 0.0))
+    assert above["working_height_m"] > 2.4
 
 
 def test_the_vehicle_starts_moving_with_the_track_without_an_impact():

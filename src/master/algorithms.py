@@ -174,9 +174,12 @@ class Coupling:
         if len(self._stages) <= 1:
             self.write(self.read())
             return
-        values = None
-        for sources, targets in self._stages:
-            values = self.read(sources, values)
+        # A target of an early stage may also have inputs of later stages: they start from the
+        # sources' current outputs (never unset), and are written again once their stage is read.
+        values = self.read()
+        for k, (sources, targets) in enumerate(self._stages):
+            if k:
+                values = self.read(sources, values)
             self.write(values, targets)
 
     def update(self, target: int) -> bool:

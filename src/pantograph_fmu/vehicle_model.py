@@ -155,11 +155,7 @@ class PantographVehicleModel:
         self.nominal_height_m = p["drive.nominal_working_height_m"]
         self._last_vehicle_step = None   # (state stepped from, h, result): a fixed-point iteration repeats it
         self._last_base_motion = None
-        # the static force at the ends of the working range, and the stiffness -dF/dW there (level base)
-        low, high, dw = p["working_range.lowest_m"], p["working_range.highest_m"], 1e-3
-        forces, _ = static_characteristic(pantograph, [low, low + dw, high - dw, high])
-        self.range_forces_N = (float(forces[3]), float(forces[0]))              # at the top, at the bottom
-        self.range_stiffness_N_per_m = (float(forces[2] - forces[3]) / dw, float(forces[0] - forces[1]) / dw)
+        self._range = {}   # external loads -> the static force and stiffness at the ends of the working range
 
     @classmethod
     def from_parameters(cls, p, log) -> "PantographVehicleModel":
@@ -196,6 +192,23 @@ class PantographVehicleModel:
         motion = self.vehicle.base_motion(vehicle.q, vehicle.v)
         self._last_base_motion = (vehicle, motion)
         return motion
+
+    def working_range_forces(self, u: np.ndarray):
+        """(top, bottom) static contact force [N] at the ends of the working range under the external
+        loads in ``u`` (level base), and (top, bottom) static stiffness -dF/dW [N/m] there. The loads
+        shift the range's forces (the air's lift by some 25 N at 160 km/h), so they are found for the
+        loads at hand, once for each."""
+        key = tuple(u[self._load_inputs])
+        found = self._range.get(key)
+        if found is None:
+            low, high, dw = self.p["working_range.lowest_m"], self.p["working_range.highest_m"], 1e-3
+            forces, _ = static_characteristic(self.pantograph, [low, low + dw, high - dw, high], u)
+            found = ((float(forces[3]), float(forces[0])),
+                     (float(forces[2] - forces[3]) / dw, float(forces[0] - forces[1]) / dw))
+            if len(self._range) > 16:   # an initialization loop may try a few loads; keep memory bounded
+                self._range.clear()
+            self._range[key] = found
+        return found
 
     def _pantograph_inputs(self, inputs, force_N: float):
         """The pantograph's input vector under ``force_N``, and the lateral position and rolling moment."""
@@ -257,10 +270,11 @@ class PantographVehicleModel:
         refused."""
         force = _finite(inputs, "contact_force_N") if self.p["initial.use_contact_force_input"] \
             else self.p["initial.contact_force_N"]
-        (top_N, bottom_N), (top_k, bottom_k) = self.range_forces_N, self.range_stiffness_N_per_m
+        u, lateral_m, moment_Nm = self._pantograph_inputs(inputs, force)
+        (top_N, bottom_N), (top_k, bottom_k) = self.working_range_forces(u)
         held = min(max(force, top_N), bottom_N)
         beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
-        u, lateral_m, moment_Nm = self._pantograph_inputs(inputs, held)
+        u[self._contact_input] = held
         rails = vehicle = None
         if self.vehicle_enabled:
             x, dx = self.position_m(t, t), RAIL_SLOPE_STEP_M

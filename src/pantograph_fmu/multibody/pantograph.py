@@ -301,8 +301,12 @@ def joint_rates_per_m(p: ParameterSet, working_height_m: float) -> np.ndarray:
     return d_angles / d_height
 
 
-def static_characteristic(pantograph: Pantograph, heights_m) -> tuple[np.ndarray, np.ndarray]:
+def static_characteristic(pantograph: Pantograph, heights_m, inputs: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """Frictionless static contact force [N] at each working height, and the friction half-width [N].
+
+    ``inputs``: the pantograph's input vector (external loads; its contact force is ignored, the
+    wire's multiplier takes its place); default the drive alone, ``pantograph.inputs(0.0)``.
 
     The force is the multiplier of a rigid wire holding the contact strip (static
     equilibrium, solved from height to height). By virtual work, joint friction
@@ -316,9 +320,11 @@ def static_characteristic(pantograph: Pantograph, heights_m) -> tuple[np.ndarray
     """
     held, p = pantograph.held_system, pantograph.parameters
     q = held.reference_q
+    u = pantograph.inputs(0.0) if inputs is None else np.array(inputs, dtype=float)
+    u[held.input_index("contact_force_N")] = 0.0
     forces, half_widths = [], []
     for height in heights_m:
-        q, lam = static_equilibrium(held, q, pantograph.inputs(0.0), np.array([height]))
+        q, lam = static_equilibrium(held, q, u, np.array([height]))
         forces.append(lam[-1])
         reaction = np.hypot(lam[0:2 * len(JOINTS):2], lam[1:2 * len(JOINTS):2])
         limit = held.rev_friction_Nm + held.rev_friction_m * reaction
