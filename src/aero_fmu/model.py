@@ -69,15 +69,17 @@ class AerodynamicModel:
                              f"keep the table's parameters (all but operation.*) or rebuild it (pantocat aero table)")
         return cls(table, p, log)
 
-    def load(self, inputs, t: float) -> AerodynamicLoad:
+    def load(self, inputs, t: float, warn: bool = False) -> AerodynamicLoad:
+        """The load for ``inputs`` at ``t``; ``warn``: log once when they are outside the table (a step's
+        inputs are; an initialization loop's trial values, far off on their way, are not)."""
         air_speed = finite_input(inputs, "speed_m_per_s") + finite_input(inputs, "head_wind_speed_m_per_s")
         height = finite_input(inputs, "working_height_m")
         beyond_speed, outside_height = self.interpolate.outside(air_speed, height)
-        if self.log is not None and beyond_speed:
+        if warn and self.log is not None and beyond_speed:
             self.log.warn_once("aero_table_speed", (
                 f"at t = {t} s the air speed {air_speed} m/s is beyond the force table (up to "
                 f"{self.interpolate.highest_speed_m_per_s} m/s): the loads follow the v^2 law from its edge"))
-        if self.log is not None and outside_height:
+        if warn and self.log is not None and outside_height:
             h = self.table.working_heights_m
             self.log.warn_once("aero_table_height", (
                 f"at t = {t} s the working height {height} m is outside the force table ({h[0]}-{h[-1]} m): "
@@ -91,7 +93,7 @@ class AerodynamicModel:
 
     def step(self, state: AerodynamicLoad, inputs, t: float, h: float) -> AerodynamicLoad:
         """The loads at the end of the step, from the inputs there (no memory: direct feedthrough)."""
-        return self.load(inputs, t + h)
+        return self.load(inputs, t + h, warn=True)
 
     def with_inputs(self, state: AerodynamicLoad, inputs, t: float) -> AerodynamicLoad:
         """The loads at ``t`` for inputs set since ``state`` was made."""

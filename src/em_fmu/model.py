@@ -60,9 +60,11 @@ class ElectromagneticModel:
             return self.p["current.rated_current_A"]
         return finite_input(inputs, "train_current_A")
 
-    def load(self, inputs, t: float) -> ElectromagneticLoad:
+    def load(self, inputs, t: float, warn: bool = False) -> ElectromagneticLoad:
+        """The load for ``inputs`` at ``t``; ``warn``: log once when they are outside the table (a step's
+        inputs are; an initialization loop's trial values, far off on their way, are not)."""
         height, lateral = finite_input(inputs, "working_height_m"), finite_input(inputs, "lateral_position_m")
-        if self.log is not None and self.interpolate.clamped(height, lateral)[2]:
+        if warn and self.log is not None and self.interpolate.clamped(height, lateral)[2]:
             h, y = self.table.working_heights_m, self.table.lateral_positions_m
             self.log.warn_once("em_table_range", (
                 f"at t = {t} s the working height {height} m or lateral position {lateral} m is outside the force "
@@ -77,7 +79,7 @@ class ElectromagneticModel:
 
     def step(self, state: ElectromagneticLoad, inputs, t: float, h: float) -> ElectromagneticLoad:
         """The load at the end of the step, from the inputs there (no memory: direct feedthrough)."""
-        return self.load(inputs, t + h)
+        return self.load(inputs, t + h, warn=True)
 
     def with_inputs(self, state: ElectromagneticLoad, inputs, t: float) -> ElectromagneticLoad:
         """The load at ``t`` for inputs set since ``state`` (direct feedthrough)."""
