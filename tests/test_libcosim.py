@@ -113,3 +113,39 @@ def test_libcosim_jacobi_agrees_with_our_iterated_coupling_within_explicit_coupl
     assert np.sqrt(np.mean((filtered_a - filtered_b) ** 2)) < 0.15 * filtered_b.std()
     # and they are not the same run: the lag of the explicit coupling is visible
     assert np.abs(a - b).max() > 1.0
+
+
+MULTIDOMAIN_S = 2.0
+
+
+def test_libcosim_runs_the_multidomain_scenario_with_a_sound_contact_force(project_tree, tmp_path):
+    """The four-FMU scenario (catenary, pantograph-vehicle, aerodynamics, electromagnetics) in libcosim as
+    it is, 2 s at 160 km/h: its Jacobi steps the two force tables (direct feedthrough) one step behind.
+    The pantograph starts at rest under initial.contact_force_N without the air's lift; once the loads
+    arrive the contact force settles about the static force under the air (calibrated: 135.4 N at
+    160 km/h, less the pantograph's 50 N/m quasi-static stiffness over its uplift), with no contact loss,
+    and it agrees with our iterated master's over the same seconds."""
+    scenario = project_tree / "scenarios" / "multidomain_160kmh.ssd"
+    execution = CosimExecution.from_ssp_file(str(scenario))
+    catenary = execution.slave_index_from_instance_name("Catenary")
+    aerodynamics = execution.slave_index_from_instance_name("Aerodynamics")
+    force_ref = variables(execution, catenary)["contact_force_N"]
+    lift_ref = variables(execution, aerodynamics)["head_force_z_N"]
+    series, last = CosimObserver.create_time_series(), CosimObserver.create_last_value()
+    execution.add_observer(series)
+    execution.add_observer(last)
+    series.start_time_series(catenary, value_reference=force_ref, variable_type=CosimVariableType.REAL)
+    assert execution.simulate_until(target_time=int(MULTIDOMAIN_S * NS))
+    samples = int(round(MULTIDOMAIN_S / STEP_S)) + 1
+    *_, forces = series.time_series_real_samples(catenary, force_ref, from_step=0, sample_count=samples)
+    forces = np.asarray(forces)
+    (lift,) = last.last_real_values(aerodynamics, [lift_ref])
+    assert forces.size >= samples - 1 and np.all(np.isfinite(forces))  # the observer may stop one short
+    assert lift > 5.0                                   # the air lifts the head at 160 km/h
+    settled = forces[int(0.5 / STEP_S):]
+    assert settled.min() > 0.0                          # no contact loss
+    assert 115.0 < settled.mean() < 150.0
+
+    run_scenario(scenario, tmp_path, stop_time=MULTIDOMAIN_S, progress=False)
+    our_forces = pd.read_csv(tmp_path / "results.csv")["Catenary.contact_force_N"].to_numpy()[int(0.5 / STEP_S):]
+    assert settled.mean() == pytest.approx(our_forces.mean(), rel=0.03)
