@@ -93,3 +93,45 @@ def test_uplift_at_a_steady_arm_moves_the_wire_laterally(small_catenary_params):
         return abs(cat.lateral_position(state.displacement, 120.0) - cat.lateral_position(cat.shape.displacement, 120.0))
     assert lateral_motion(small_catenary_params) > 1e-3
     assert lateral_motion(small_catenary_params.with_overrides({"steady_arm.inclination_rad": 0.0})) < 1e-9
+
+
+def nonlinear_force(cat, state):
+    """The slack droppers' corrections and the contact force of ``state`` as nodal forces."""
+    st = cat.structure
+    f = np.zeros(st.n_dofs)
+    np.add.at(f, st.dropper_bottom[state.slack], state.slack_correction)
+    np.add.at(f, st.dropper_top[state.slack], -state.slack_correction)
+    dofs, shape = cat.contact_interpolation(state.contact_position)
+    f[dofs] += state.contact_force * shape
+    return f
+
+
+@pytest.mark.parametrize("integrator", ["houbolt", "hht", "newmark"])
+def test_a_step_satisfies_the_time_discrete_equations_with_the_forces_at_both_ends(small_catenary_params,
+                                                                                    integrator):
+    """(1−α_m) M a₁ + α_m M a₀ + (1−α_f)(C v₁ + K d₁) + α_f (C v₀ + K d₀) = (1−α_f) F₁ + α_f F₀,
+    F being gravity and pre-loads plus the slack droppers' corrections and the contact force at
+    each end: the compiled step (predictor, solve, active set, correction) checked against the
+    integrator's equations assembled here, across steps that start and end with slack droppers."""
+    p = small_catenary_params.with_overrides({"solver.integrator": integrator, "solver.hht_alpha": 0.1,
+                                              "damping.rayleigh_mass_per_s": 0.5,
+                                              "damping.rayleigh_stiffness_s": 1e-4})
+    cat, state, _ = pushed_up(p, 0.25, steps=60)
+    assert state.slack.size >= 1 and state.contact_force > 0  # the start state has both non-linear forces
+    st, s = cat.structure, cat.scheme
+    mass, stiffness, damping = st.mass, st.stiffness, st.damping()
+    for x in (150.0, 150.05, 150.1):
+        new, contact = cat.step(state, x, cat.wire_height(cat.shape.displacement, x) + 0.25)
+        assert new.slack.size >= 1 and contact.force_N > 0
+        f0 = cat.load + nonlinear_force(cat, state)
+        f1 = cat.load + nonlinear_force(cat, new)
+        lhs = ((1 - s.alpha_m) * (mass @ new.acceleration) + s.alpha_m * (mass @ state.acceleration)
+               + (1 - s.alpha_f) * (damping @ new.velocity + stiffness @ new.displacement)
+               + s.alpha_f * (damping @ state.velocity + stiffness @ state.displacement))
+        rhs = (1 - s.alpha_f) * f1 + s.alpha_f * f0
+        assert np.linalg.norm(lhs - rhs) < 1e-9 * np.linalg.norm(rhs)
+        d_pred, v_pred = s.predict(state.displacement, state.velocity, state.acceleration)
+        v1, a1 = s.correct(new.displacement, d_pred, v_pred)
+        assert np.allclose(new.velocity, v1, rtol=1e-12, atol=1e-12)
+        assert np.allclose(new.acceleration, a1, rtol=1e-9, atol=1e-9 * np.abs(a1).max())
+        state = new

@@ -64,7 +64,7 @@ def test_saved_state_is_not_changed_by_continuing(small_catenary_params):
         snapshot.time, snapshot.contact_force, snapshot.contact_position)
 
 
-def test_restepping_a_state_reuses_its_prediction_and_equals_a_full_step(small_catenary_params, monkeypatch):
+def test_restepping_a_state_reuses_its_prediction_and_equals_a_full_step(small_catenary_params):
     """A master iterating at frozen time steps the same state with several head positions:
     only the first of those steps computes the predictor (each solves once), and every one
     of them equals the step of a fresh stepper that never saw the others."""
@@ -73,13 +73,11 @@ def test_restepping_a_state_reuses_its_prediction_and_equals_a_full_step(small_c
     for _ in range(5):
         state, _ = cat.step(state, 60.0, 0.1)
     restored = catenary_fmu.dynamics.State(**{f: getattr(state, f) for f in state.__dataclass_fields__})
-    predictions = []
-    predict_rhs = catenary_fmu.dynamics.kernels.predict_rhs
-    monkeypatch.setattr(catenary_fmu.dynamics.kernels, "predict_rhs",
-                        lambda *args: (predictions.append(1), predict_rhs(*args)))
+    predictions, solves = cat.n_predictions, cat.n_solves
     heads = [0.1, 0.1002, 0.0998, 0.1]
     results = [cat.step(restored if i % 2 else state, 60.07, head) for i, head in enumerate(heads)]
-    assert len(predictions) == 1
+    assert cat.n_predictions == predictions + 1
+    assert cat.n_solves - solves <= len(heads) + 4  # one a step, plus the columns of a new element
 
     fresh = catenary_fmu.build(small_catenary_params)
     for (new_state, contact), head in zip(results, heads):
@@ -89,9 +87,9 @@ def test_restepping_a_state_reuses_its_prediction_and_equals_a_full_step(small_c
             assert np.array_equal(getattr(new_state, name), getattr(reference, name))
     assert results[1][1].force_N > results[0][1].force_N > results[2][1].force_N > 0.0
     # the prediction goes by the arrays' identity: equal values in other arrays are predicted anew
-    before = len(predictions)
+    before = cat.n_predictions
     cat.step(state.copy(), 60.07, 0.1)
-    assert len(predictions) == before + 1
+    assert cat.n_predictions == before + 1
 
 
 def test_same_parameters_give_the_same_numbers(small_catenary_params, pantograph_params):

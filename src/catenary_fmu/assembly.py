@@ -49,12 +49,6 @@ def beam_uniform_load(h: np.ndarray, q: float) -> np.ndarray:
     return q * np.hstack([h / 2, h**2 / 12, h / 2, -h**2 / 12])
 
 
-def hermite(xi: float, h: float) -> np.ndarray:
-    """Cubic Hermite shape functions at ξ for (w₀, w₀', w₁, w₁') on an element of length h."""
-    return np.array([1 - 3 * xi**2 + 2 * xi**3, h * (xi - 2 * xi**2 + xi**3),
-                     3 * xi**2 - 2 * xi**3, h * (xi**3 - xi**2)])
-
-
 def element_dofs(first_node_dof: np.ndarray, displacement: int, slope: int, dofs_per_node: int) -> np.ndarray:
     """Global unknowns (w₀, w₀', w₁, w₁') of each element, shape (ne, 4)."""
     a = np.asarray(first_node_dof)[:, None]

@@ -38,7 +38,7 @@ def _dot4(m, r, c, y0, y1, y2, y3):  # pragma: no cover - compiled
 
 
 @njit(cache=True, boundscheck=False)
-def _solve_into(lower, diag_inv, upper, coupled, b, x):  # pragma: no cover - compiled
+def solve_into(lower, diag_inv, upper, coupled, b, x):  # pragma: no cover - compiled
     """x = A⁻¹ b with A = L D U: forward y_i = b_i − L_i y_{i−1}, backward x_i = D_i⁻¹ y_i − U_i x_{i+1}.
 
     In a block whose factors do not couple unknowns 0–3 (vertical) with 4–7 (lateral),
@@ -110,13 +110,18 @@ class BlockTridiagonal:
             self._coupled |= np.any(factor[:, :half, half:] != 0, axis=(1, 2)) | np.any(factor[:, half:, :half] != 0, axis=(1, 2))
         self.n = n
 
+    @property
+    def factors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(L, D⁻¹, U, coupled) as :func:`solve_into` takes them."""
+        return self._lower, self._diag_inv, self._upper, self._coupled
+
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """Solve for one right-hand side (n,) or several (n, k)."""
         rhs = np.asarray(rhs, dtype=float)
         if rhs.ndim == 2:
             return np.column_stack([self.solve(rhs[:, j]) for j in range(rhs.shape[1])])
         out = np.empty(self.n)
-        _solve_into(self._lower, self._diag_inv, self._upper, self._coupled, np.ascontiguousarray(rhs), out)
+        solve_into(*self.factors, np.ascontiguousarray(rhs), out)
         return out
 
 

@@ -23,13 +23,14 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 
 from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink
 from . import kernels
-from .assembly import hermite
+from .kernels import hermite
 from .geometry import CONTACT_V, CONTACT_VSLOPE, CONTACT_W, CONTACT_WSLOPE
 from .statics import StaticShape, factorize, solve
 from .structure import Structure
@@ -61,8 +62,8 @@ class State:
                        slack_correction=self.slack_correction.copy())
 
 
-@dataclass(frozen=True)
-class ContactResult:
+class ContactResult(NamedTuple):
+    """What a step gave at the contact point (a named tuple: a value, and quick to make at every step)."""
     force_N: float
     wire_height_m: float        # contact-wire height at the contact point, relative to nominal
     uplift_m: float             # the same, relative to the static shape without pantograph
@@ -74,15 +75,15 @@ class ContactResult:
 @dataclass(frozen=True)
 class _ContactElement:
     """What the reduced system needs of one contact-wire element, computed when the pantograph enters it."""
-    dofs: np.ndarray          # (w₀, w₀', w₁, w₁') of the contact wire
-    lateral_dofs: np.ndarray  # (v₀, v₀', v₁, v₁')
-    stagger: tuple[float, float]
-    static_heights: np.ndarray  # static shape at ``dofs``
-    x0: float
-    length: float
-    columns: np.ndarray       # K_eff⁻¹ e_k for those four unknowns, (4, n)
+    dofs: np.ndarray          # (w₀, w₀', w₁, w₁') of the contact wire, then its (v₀, v₀', v₁, v₁')
+    geometry: np.ndarray      # (x₀, length, stagger₀, stagger₁, static shape at the four w unknowns)
+    columns: np.ndarray       # K_eff⁻¹ e_k for the four w unknowns, (4, n)
     dropper_coupling: np.ndarray  # b_j · K_eff⁻¹ e_k, (4, n_droppers)
     self_block: np.ndarray    # e_l · K_eff⁻¹ e_k, (4, 4)
+
+
+_NO_SLACK = np.zeros(0, dtype=np.int64)  # the slack droppers of a state with none (never written: size 0)
+_NO_CORRECTION = np.zeros(0)
 
 
 class CatenaryDynamics:
@@ -101,19 +102,31 @@ class CatenaryDynamics:
         self.force_weight = c_k
         self._coefficients = np.array([scheme.h, scheme.beta, scheme.gamma, scheme.alpha_m, scheme.alpha_f,
                                        c_m, c_c, c_k])
-        n = structure.n_dofs
+        n, nd = structure.n_dofs, structure.dropper_top.size
         self._matrices = tuple(kernels.by_diagonals(m, n) for m in (structure.mass, structure.stiffness,
-                                                                       self._damping)) + (self._damping is not None,)
-        self._work = [np.empty(n) for _ in range(4)]
+                                                                       self._damping))
         top, bottom = structure.dropper_top, structure.dropper_bottom
         pattern = structure.dropper_pattern().toarray()
         self._dropper_columns = np.ascontiguousarray(solve(self.factor, pattern).T)  # (nd, n)
         self._dropper_coupling = self._dropper_columns[:, bottom] - self._dropper_columns[:, top]
+        # What kernels.step takes that stays the same from step to step, in its order.
+        self._constants = (self._coefficients, self.load, *self._matrices[0], *self._matrices[1],
+                           *self._matrices[2], self._damping is not None, structure.layout.x, *self.factor.factors,
+                           top, bottom, shape.dropper_preload, structure.dropper_stiffness, self._dropper_columns,
+                           self._dropper_coupling, structure.droppers_linear)
+        # Work space of kernels.step: d̃, ṽ, a product's operand, r (kept: they are the last
+        # prediction's), the start load, the active set's scratch, slack droppers and corrections,
+        # shape functions, results.
+        self._d_pred, self._v_pred, self._operand, self._rhs, self._start_load = (np.empty(n) for _ in range(5))
+        self._scratch, self._new_slack = np.empty((2, nd)), np.empty(nd, np.int64)
+        self._slack, self._correction = np.empty(nd, np.int64), np.empty(nd)
+        self._shape, self._result = np.empty(4), np.empty(6)
         self._node_columns: OrderedDict[int, np.ndarray] = OrderedDict()
         self._element: _ContactElement | None = None
         self._element_index = -1
         self._last_prediction = None
         self.n_solves = 0
+        self.n_predictions = 0
 
     # -- matrix products -------------------------------------------------------------------
     def mass_times(self, x):
@@ -139,7 +152,7 @@ class CatenaryDynamics:
                          lay.dof(e + 1, CONTACT_W), lay.dof(e + 1, CONTACT_WSLOPE)])
         return dofs, hermite(xi, lay.x[e + 1] - lay.x[e])
 
-    def _contact_element(self, x_track: float) -> tuple[_ContactElement, np.ndarray]:
+    def _contact_element(self, x_track: float) -> _ContactElement:
         lay = self.structure.layout
         e = self._element_index
         if not (e >= 0 and lay.x[e] <= x_track <= lay.x[e + 1]):
@@ -147,15 +160,14 @@ class CatenaryDynamics:
             dofs, _ = self.contact_interpolation(x_track)
             columns = np.vstack([self._columns_of_node(e), self._columns_of_node(e + 1)])
             st = self.structure
+            geometry = np.concatenate([[lay.x[e], lay.x[e + 1] - lay.x[e], lay.stagger[e], lay.stagger[e + 1]],
+                                       self.shape.displacement[dofs]])
             self._element = _ContactElement(
-                dofs=dofs, lateral_dofs=dofs + (CONTACT_V - CONTACT_W),
-                stagger=(float(lay.stagger[e]), float(lay.stagger[e + 1])),
-                static_heights=self.shape.displacement[dofs], x0=float(lay.x[e]), length=float(lay.x[e + 1] - lay.x[e]), columns=columns,
-                dropper_coupling=columns[:, st.dropper_bottom] - columns[:, st.dropper_top],
-                self_block=columns[:, dofs])
+                dofs=np.concatenate([dofs, dofs + (CONTACT_V - CONTACT_W)]), geometry=geometry, columns=columns,
+                dropper_coupling=np.ascontiguousarray(columns[:, st.dropper_bottom] - columns[:, st.dropper_top]),
+                self_block=np.ascontiguousarray(columns[:, dofs]))
             self._element_index = e
-        el = self._element
-        return el, hermite((x_track - el.x0) / el.length, el.length)
+        return self._element
 
     def _columns_of_node(self, node: int) -> np.ndarray:
         """K_eff⁻¹ e for the contact wire's vertical displacement and slope at ``node``, (2, n)."""
@@ -190,75 +202,58 @@ class CatenaryDynamics:
              ) -> tuple[State, ContactResult]:
         """Advance ``state`` by one time step with the pantograph at ``x_contact`` at the step end.
 
-        Stepping the same ``state`` again (a co-simulation master iterating at frozen
-        time restores it and retries with another head position) reuses its predictor and
-        right-hand side: one solve and the contact and dropper resolution are redone, with
-        the same result as a full step.
+        One call of :func:`kernels.step` does the step's work. Stepping the same ``state``
+        again (a co-simulation master iterating at frozen time restores it and retries with
+        another head position) reuses its predictor and right-hand side: one solve and the
+        contact and dropper resolution are redone, with the same result as a full step.
         """
-        s, st = self.scheme, self.structure
-        d0, d_pred, v_pred = self._prediction(state)
-
-        element, shape = self._contact_element(x_contact)
-        nd = st.dropper_top.size
-        slack = np.empty(nd, np.int64)
-        correction = np.empty(nd)
+        s = self.scheme
+        element = self._contact_element(x_contact)
+        predict = not self._predicted(state)
         ns = state.slack.size
-        slack[:ns], correction[:ns] = state.slack, state.slack_correction
-        result = np.empty(4)
-        ns = kernels.contact_step(d0, st.dropper_top, st.dropper_bottom, self.shape.dropper_preload,
-                                  st.dropper_stiffness, self._dropper_columns, self._dropper_coupling,
-                                  st.droppers_linear, element.dofs, element.columns, element.dropper_coupling,
-                                  element.self_block, shape, head_free, head_compliance, self.contact_stiffness,
-                                  self.force_weight, state.contact_force > 0.0, self.max_active_set_iterations,
-                                  slack, ns, correction, result)
-        force, wire, head, iterations = result
+        if ns:
+            self._slack[:ns], self._correction[:ns] = state.slack, state.slack_correction
+        n = state.displacement.size
+        d1, v1, a1 = np.empty(n), np.empty(n), np.empty(n)
+        result = self._result
+        ns = kernels.step(state.displacement, state.velocity, state.acceleration, state.contact_force,
+                          state.contact_position, predict, ns, self._slack, self._correction, *self._constants,
+                          element.dofs, element.columns, element.dropper_coupling, element.self_block,
+                          element.geometry, x_contact, head_free, head_compliance, self.contact_stiffness,
+                          self.max_active_set_iterations, self._d_pred, self._v_pred, self._operand, self._rhs,
+                          self._start_load, self._scratch, self._new_slack, self._shape, d1, v1, a1, result)
+        self.n_solves += 1
+        if predict:
+            self.n_predictions += 1
+            self._last_prediction = ((state.displacement, state.velocity, state.acceleration, state.slack,
+                                      state.slack_correction), (state.time, state.contact_force,
+                                                                state.contact_position))
+        force, wire, head, iterations, uplift, lateral = result
         if iterations < 0:
             raise ContactSolveError(f"dropper/contact active set did not settle within "
                                     f"{self.max_active_set_iterations} iteration(s) in the step to "
                                     f"t = {state.time + s.h:.6g} s (h = {s.h:g} s)")
-        d1, v1, a1 = d0, np.empty_like(d0), np.empty_like(d0)
-        kernels.correct(d1, d_pred, v_pred, s.beta, s.gamma, s.h, v1, a1)
-        new_state = State(time=state.time + s.h, displacement=d1, velocity=v1, acceleration=a1,
-                          slack=slack[:ns].copy(), slack_correction=correction[:ns].copy(), contact_force=force,
-                          contact_position=x_contact)
-        xi = (x_contact - element.x0) / element.length
-        lateral = (1 - xi) * element.stagger[0] + xi * element.stagger[1] + shape @ d1[element.lateral_dofs]
-        return new_state, ContactResult(force_N=force, wire_height_m=wire, uplift_m=wire - shape @ element.static_heights,
-                                        lateral_position_m=float(lateral), head_height_m=head,
-                                        iterations=int(iterations))
+        slack, correction = ((self._slack[:ns].copy(), self._correction[:ns].copy()) if ns
+                             else (_NO_SLACK, _NO_CORRECTION))
+        new_state = State(state.time + s.h, d1, v1, a1, slack, correction, float(force), x_contact)
+        return new_state, ContactResult(float(force), float(wire), float(uplift), float(lateral), float(head),
+                                        int(iterations))
 
-    def _prediction(self, state: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """d₀ (the step end with every dropper linear and no contact; a new array), d̃ and ṽ.
+    def _predicted(self, state: State) -> bool:
+        """Whether the work buffers hold the predictor and right-hand side of ``state``.
 
-        The predictor and right-hand side of the last state stepped from stay in the work
-        buffers (only the next new prediction overwrites them); that state is recognised by
-        the identity of its arrays (never written to, see :class:`State`) and the equality
-        of its scalars, and stepping it again costs one solve.
+        They hold those of the last state stepped from (only the next new prediction
+        overwrites them); that state is recognised by the identity of its arrays (never
+        written to, see :class:`State`) and the equality of its scalars.
         """
-        key = (state.displacement, state.velocity, state.acceleration, state.slack, state.slack_correction)
-        scalars = (state.time, state.contact_force, state.contact_position)
-        d_pred, v_pred, work, rhs = self._work
         cached = self._last_prediction
-        if not (cached is not None and cached[1] == scalars and all(a is b for a, b in zip(cached[0], key))):
-            s = self.scheme
-            load_old = self._nonlinear_force(state) + self.load if s.alpha_f else self.load
-            kernels.predict_rhs(state.displacement, state.velocity, state.acceleration, self.load, load_old,
-                                self._coefficients, *self._matrices, d_pred, v_pred, work, rhs)
-            self._last_prediction = (key, scalars)
-        self.n_solves += 1
-        return solve(self.factor, rhs), d_pred, v_pred
-
-    def _nonlinear_force(self, state: State) -> np.ndarray:
-        """Slack-dropper corrections and contact force acting at the start of the step."""
-        f = np.zeros(self.structure.n_dofs)
-        st = self.structure
-        if state.slack.size:
-            np.add.at(f, st.dropper_bottom[state.slack], state.slack_correction)
-            np.add.at(f, st.dropper_top[state.slack], -state.slack_correction)
-        if state.contact_force:
-            dofs, shape = self.contact_interpolation(state.contact_position)
-            f[dofs] += state.contact_force * shape
-        return f
+        if cached is None:
+            return False
+        arrays, scalars = cached
+        return (scalars == (state.time, state.contact_force, state.contact_position)
+                and arrays[0] is state.displacement and arrays[1] is state.velocity
+                and arrays[2] is state.acceleration and arrays[3] is state.slack
+                and arrays[4] is state.slack_correction)
 
     def dropper_tension(self, state: State) -> np.ndarray:
         st = self.structure

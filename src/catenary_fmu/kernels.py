@@ -1,10 +1,14 @@
-"""Compiled parts of the catenary's time step.
+"""Compiled parts of the catenary's time step: :func:`step` is one whole step in one call.
 
 - ``predict_rhs`` and ``correct``: the operations of
   :class:`modelkit.integrators.GeneralizedAlpha` fused into single passes over
   the 9000-odd unknowns (``tests/test_integrators.py`` checks both give the same numbers);
-- ``contact_step``: the active-set resolution of slack droppers and contact on
-  the reduced system (described in :mod:`catenary_fmu.dynamics`).
+- ``_resolve_contact``: the active-set resolution of slack droppers and contact on
+  the reduced system (described in :mod:`catenary_fmu.dynamics`);
+- ``step``: prediction, right-hand side, the block-tridiagonal solve
+  (:mod:`catenary_fmu.blocksolve`), the active set, its response, the correction
+  and the outputs at the contact point, into buffers the caller owns (nothing is
+  allocated in the step but the reduced system when droppers are slack).
 
 In numpy these cost several times the banded solve itself, in temporaries and
 interpreter overhead; ``make bench`` measures the step against that solve.
@@ -17,6 +21,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
+
+from .blocksolve import solve_into
+from .geometry import CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
 
 
 def by_diagonals(matrix: sp.spmatrix | None, n: int):
@@ -82,6 +89,28 @@ def correct(d1, d_pred, v_pred, beta, gamma, h, v1, a1):  # pragma: no cover - c
 
 
 @njit(cache=True, boundscheck=False)
+def hermite_into(xi, h, shape):  # pragma: no cover - compiled
+    """Cubic Hermite shape functions at ξ for (w₀, w₀', w₁, w₁') on an element of length h, into ``shape``."""
+    xi2 = xi * xi
+    xi3 = xi2 * xi
+    shape[0] = 1.0 - 3.0 * xi2 + 2.0 * xi3
+    shape[1] = h * (xi - 2.0 * xi2 + xi3)
+    shape[2] = 3.0 * xi2 - 2.0 * xi3
+    shape[3] = h * (xi3 - xi2)
+
+
+def hermite(xi: float, h: float) -> np.ndarray:
+    """The shape functions of :func:`hermite_into` as a new array (the same compiled arithmetic).
+
+    >>> [float(s) for s in hermite(0.5, 2.0)]
+    [0.5, 0.25, 0.5, -0.25]
+    """
+    shape = np.empty(4)
+    hermite_into(float(xi), float(h), shape)
+    return shape
+
+
+@njit(cache=True, boundscheck=False)
 def _reduced_solve(slack, ns, touching, tension0, contact_coupling, dropper_coupling, wire_compliance,
                    wire0, head_free, head_compliance, w, kd, kc, correction):  # pragma: no cover - compiled
     """Solve the reduced system for the slack droppers' corrections (into ``correction``) and the
@@ -111,23 +140,25 @@ def _reduced_solve(slack, ns, touching, tension0, contact_coupling, dropper_coup
 
 
 @njit(cache=True, boundscheck=False)
-def contact_step(d0, top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
-                 element_dofs, element_columns, element_dropper_coupling, element_self_block, shape,
-                 head_free, head_compliance, kc, w, was_touching, max_iterations, slack, ns, correction,
-                 result):  # pragma: no cover
-    """Resolve slack droppers and contact within the step and add their response to d₀ (in place).
+def _resolve_contact(d0, top, bottom, preload, kd, dropper_coupling, droppers_linear, element_dofs,
+                     element_dropper_coupling, element_self_block, shape, head_free, head_compliance, kc, w,
+                     was_touching, max_iterations, slack, ns, correction, scratch, new_slack,
+                     result):  # pragma: no cover - compiled
+    """The active set of slack droppers and contact within the step, on the reduced system.
 
     ``slack[:ns]`` holds the slack droppers at the step start on entry and at its end on exit;
     ``correction[:ns]`` their correction forces. Returns the number of slack droppers;
-    ``result`` = (contact force, wire height, head height, active-set iterations or −1 if unsettled).
+    ``result[:4]`` = (contact force, wire height, head height, active-set iterations or −1 if
+    unsettled). ``scratch`` (2, n_droppers) and ``new_slack`` (n_droppers) are work space.
     """
     nd = top.size
-    tension0 = np.empty(nd)
-    contact_coupling = np.zeros(nd)
+    tension0, contact_coupling = scratch[0], scratch[1]
     for j in range(nd):
         tension0[j] = preload[j] + kd * (d0[top[j]] - d0[bottom[j]])
+        coupling = 0.0
         for k in range(4):
-            contact_coupling[j] += shape[k] * element_dropper_coupling[k, j]
+            coupling += shape[k] * element_dropper_coupling[k, j]
+        contact_coupling[j] = coupling
     wire_compliance, wire0 = 0.0, 0.0
     for k in range(4):
         wire0 += shape[k] * d0[element_dofs[k]]
@@ -136,8 +167,6 @@ def contact_step(d0, top, bottom, preload, kd, dropper_columns, dropper_coupling
     if droppers_linear:
         ns = 0
     touching = head_free - wire0 > 0.0 or was_touching
-    tension = np.empty(nd)
-    new_slack = np.empty(nd, np.int64)
     force, wire, head, iterations = 0.0, wire0, head_free, -1
     for iteration in range(1, max_iterations + 1):
         force = _reduced_solve(slack, ns, touching, tension0, contact_coupling, dropper_coupling, wire_compliance,
@@ -145,14 +174,14 @@ def contact_step(d0, top, bottom, preload, kd, dropper_columns, dropper_coupling
         # A slack dropper's linear tension is minus its correction, so one test covers both
         # droppers going slack and slack droppers pulling again.
         n_new = 0
-        for j in range(nd):
-            t = tension0[j] - kd * w * force * contact_coupling[j]
-            for p in range(ns):
-                t -= kd * w * dropper_coupling[j, slack[p]] * correction[p]
-            tension[j] = t
-            if t < 0.0 and not droppers_linear:
-                new_slack[n_new] = j
-                n_new += 1
+        if not droppers_linear:
+            for j in range(nd):
+                t = tension0[j] - kd * w * force * contact_coupling[j]
+                for p in range(ns):
+                    t -= kd * w * dropper_coupling[j, slack[p]] * correction[p]
+                if t < 0.0:
+                    new_slack[n_new] = j
+                    n_new += 1
         wire = wire0 + w * wire_compliance * force
         for p in range(ns):
             wire += w * contact_coupling[slack[p]] * correction[p]
@@ -167,17 +196,90 @@ def contact_step(d0, top, bottom, preload, kd, dropper_columns, dropper_coupling
         for p in range(n_new):
             slack[p] = new_slack[p]
         ns, touching = n_new, new_touching
-    n = d0.size
-    for k in range(4):
-        weight = w * force * shape[k]
-        if weight != 0.0:
-            row = element_columns[k]
-            for i in range(n):
-                d0[i] += weight * row[i]
+    result[0], result[1], result[2], result[3] = force, wire, head, iterations
+    return ns
+
+
+@njit(cache=True, boundscheck=False)
+def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force, contact_x, shape,
+                out):  # pragma: no cover - compiled
+    """The load at the step start (for α_f ≠ 0): ``load`` plus the slack droppers' corrections and
+    the contact force at ``contact_x``, into ``out``."""
+    out[:] = 0.0
+    for p in range(ns):
+        out[bottom[slack[p]]] += correction[p]
+    for p in range(ns):
+        out[top[slack[p]]] += -correction[p]
+    if contact_force != 0.0:
+        last = node_x.size - 2
+        e = min(max(np.searchsorted(node_x, contact_x, side="right") - 1, 0), last)
+        length = node_x[e + 1] - node_x[e]
+        hermite_into((contact_x - node_x[e]) / length, length, shape)
+        first, second = DOFS_PER_NODE * e, DOFS_PER_NODE * (e + 1)
+        dofs = (first + CONTACT_W, first + CONTACT_WSLOPE, second + CONTACT_W, second + CONTACT_WSLOPE)
+        for k in range(4):
+            out[dofs[k]] += contact_force * shape[k]
+    for i in range(out.size):
+        out[i] = out[i] + load[i]
+
+
+@njit(cache=True, boundscheck=False)
+def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
+         coefficients, load, mass_offsets, mass_values, stiffness_offsets, stiffness_values,
+         damping_offsets, damping_values, damped, node_x, lower, diag_inv, upper, coupled,
+         top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
+         element_dofs, element_columns, element_dropper_coupling, element_self_block, element_geometry,
+         x_contact, head_free, head_compliance, kc, max_iterations,
+         d_pred, v_pred, work, rhs, start_load, scratch, new_slack, shape, d1, v1, a1,
+         result):  # pragma: no cover - compiled
+    """One whole time step of the catenary (see :meth:`catenary_fmu.dynamics.CatenaryDynamics.step`).
+
+    From the state (d, v, a; ``slack[:ns]`` and ``correction[:ns]`` its slack droppers and their
+    corrections, overwritten with the new ones; its contact force at ``contact_x``): if
+    ``predict``, the predictors and right-hand side into ``d_pred``, ``v_pred``, ``rhs`` (else those
+    of the state are there already); the solve with every dropper linear and no contact into
+    ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
+    ``element_dofs`` = the contact wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element
+    under ``x_contact``, ``element_geometry`` = (x₀, length, stagger₀, stagger₁, static heights at
+    the four w unknowns). Returns the number of slack droppers; ``result`` = (contact force, wire
+    height, head height, iterations or −1 if unsettled, uplift, lateral position).
+    """
+    h, beta, gamma, alpha_f, w = coefficients[0], coefficients[1], coefficients[2], coefficients[4], coefficients[7]
+    if predict:
+        load_old = load
+        if alpha_f != 0.0:
+            _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force, contact_x, shape,
+                        start_load)
+            load_old = start_load
+        predict_rhs(d, v, a, load, load_old, coefficients, (mass_offsets, mass_values),
+                    (stiffness_offsets, stiffness_values), (damping_offsets, damping_values), damped,
+                    d_pred, v_pred, work, rhs)
+    solve_into(lower, diag_inv, upper, coupled, rhs, d1)
+
+    x0, length = element_geometry[0], element_geometry[1]
+    xi = (x_contact - x0) / length
+    hermite_into(xi, length, shape)
+    ns = _resolve_contact(d1, top, bottom, preload, kd, dropper_coupling, droppers_linear, element_dofs,
+                          element_dropper_coupling, element_self_block, shape, head_free, head_compliance, kc, w,
+                          contact_force > 0.0, max_iterations, slack, ns, correction, scratch, new_slack, result)
+    force = result[0]
+    if force != 0.0:  # d₁ += w f Σ_k N_k g_k, in one pass (a zero N_k adds zeros)
+        w0, w1, w2, w3 = w * force * shape[0], w * force * shape[1], w * force * shape[2], w * force * shape[3]
+        g0, g1, g2, g3 = element_columns[0], element_columns[1], element_columns[2], element_columns[3]
+        for i in range(d1.size):
+            d1[i] = d1[i] + w0 * g0[i] + w1 * g1[i] + w2 * g2[i] + w3 * g3[i]
     for p in range(ns):
         weight = w * correction[p]
-        row = dropper_columns[slack[p]]
-        for i in range(n):
-            d0[i] += weight * row[i]
-    result[0], result[1], result[2], result[3] = force, wire, head, iterations
+        column = dropper_columns[slack[p]]
+        for i in range(d1.size):
+            d1[i] += weight * column[i]
+    correct(d1, d_pred, v_pred, beta, gamma, h, v1, a1)
+
+    static = 0.0
+    lateral = 0.0
+    for k in range(4):
+        static += shape[k] * element_geometry[4 + k]
+        lateral += shape[k] * d1[element_dofs[4 + k]]
+    result[4] = result[1] - static
+    result[5] = (1.0 - xi) * element_geometry[2] + xi * element_geometry[3] + lateral
     return ns
