@@ -7,13 +7,18 @@ Sections:
    caches: median wall time of the time loop, real-time factor (wall /
    simulated), cost per step and banded solves per step. Hard target:
    real-time factor <= 0.5; aim: 0.2 (reported, not enforced).
-2. Solver floor: one ``BlockTridiagonal.solve`` of the same catenary, and how far
-   the time step is from it, (loop wall time) / (solve cost x steps).
+2. Solver floor and the split of the catenary step: one ``BlockTridiagonal.solve``
+   of the same catenary, how far the time step is from it, (loop wall time) /
+   (solve cost x steps) and (loop wall time) / (solve cost x solves made); the cost
+   of one catenary step from a state of the run and of its parts (predictor and
+   right-hand side, solve, active set and its response, correction, the compiled
+   step whole, the Python around it), and of a step repeated at frozen time.
+   Aim: the catenary step within 2.5 times the solves it makes (reported).
 3. Why numba: the block-tridiagonal solve against LAPACK's banded Cholesky
    solve (``dpbtrs``) of the same effective matrix, and the compiled product of
    the mass matrix stored by diagonals against scipy's CSR product.
 4. Peak memory (max RSS) of one full 250 km/h run in a child process.
-   Hard target: below 1024 MiB.
+   Hard target: below 400 MiB.
 5. The same run co-simulated: ``scenarios/en50318_250kmh.ssd`` through the
    FMUs (``fmus/``, built by ``make fmus``) and the master, in turns with the
    standalone run (9 pairs): the median ratio of the whole runs (build or
@@ -27,6 +32,11 @@ Sections:
    real-time factor beside the EN 50318 co-simulation's of section 5, and the model's
    step against the co-simulation's cost per step (aim: at most a third of the
    catenary's; reported).
+
+8. Scale: the catenary of 10, 20, 40 and 80 spans at 300 km/h, a few hundred
+   standalone steps each: cost per step, per 1000 unknowns and solves per step
+   (aim: linear in the unknowns), and the peak memory of the 80-span line (model
+   build and those steps, in a child process). Hard target: below 1024 MiB.
 
 The machine is shared and noisy, so every time is a median over repeats, and
 the comparisons are ratios of times measured in the same process. Everything
@@ -62,12 +72,14 @@ from pantograph_fmu.parameters import default_parameters as pantograph_defaults 
 SPEED_KMH = 250.0
 REPEATS = 3
 RTF_TARGET = 0.5      # hard
-RTF_AIM = 0.2         # reported only
-PEAK_TARGET_MIB = 1024.0  # hard
+RTF_AIM = 0.1         # reported only
+PEAK_TARGET_MIB = 400.0   # hard, the 10-span run
+STEP_AIM = 2.5        # catenary step / (solves per step x one solve), reported only
 CALLS_PER_BATCH = 200
 BATCHES = 7
 AGREEMENT = 1e-10     # relative difference allowed between two sides of a comparison
 CHILD_FLAG = "--peak-memory-child"
+SCALE_CHILD_FLAG = "--scale-memory-child"
 
 
 # -- helpers -----------------------------------------------------------------------------------
@@ -192,6 +204,109 @@ def print_floor(floor):
     ])
 
 
+def pantograph_steps(catenary, speed_kmh, x_start, steps):
+    """The standalone solver's time loop (``pantocat.standalone.simulate``) for ``steps`` steps from
+    static contact at ``x_start``, without recording; returns the catenary state and contact."""
+    from modelkit.integrators import GeneralizedAlpha
+    from pantocat.standalone import static_contact
+    from pantograph_fmu.lumped import LumpedPantograph, PantographDynamics
+    pp = pantograph_parameters()
+    model = LumpedPantograph.from_parameters(pp)
+    pantograph = PantographDynamics(model, GeneralizedAlpha.named(pp["solver.integrator"], catenary.scheme.h,
+                                                                  pp["solver.hht_alpha"]))
+    force, displacement, q = static_contact(catenary, model, x_start)
+    pan_state = pantograph.state_at_rest(force)
+    pan_state.position[:] = q
+    cat_state = catenary.state_at_rest(displacement, contact_force=force, contact_position=x_start)
+    speed, h = speed_kmh / 3.6, catenary.scheme.h
+    contact = None
+    for i in range(1, steps + 1):
+        head_free, compliance, prediction = pantograph.predict_head(pan_state)
+        cat_state, contact = catenary.step(cat_state, x_start + speed * h * i, head_free, compliance)
+        pan_state = pantograph.finish(prediction, contact.force_N)
+    return cat_state, contact, (x_start + speed * h * (steps + 1), head_free, compliance)
+
+
+def measure_split(catenary):
+    """One catenary step from a state of the 250 km/h run, and its parts on the same buffers.
+
+    Two states stepped in turns, so that every step predicts anew (a state stepped twice in
+    a row reuses its prediction: the repeated step, measured apart)."""
+    from catenary_fmu.blocksolve import solve_into
+    lay = catenary.structure.layout
+    x_start = float(lay.x[lay.support_nodes[4]])
+    state, _, step_inputs = pantograph_steps(catenary, SPEED_KMH, x_start, 300)
+    other, _ = catenary.step(state, *step_inputs)
+    states = [state, other]
+    turn = [0]
+
+    def fresh_step():
+        turn[0] ^= 1
+        catenary.step(states[turn[0]], *step_inputs)
+
+    arguments = []
+    compiled = kernels.step
+    kernels.step = lambda *args: (arguments.append(args), compiled(*args))[1]
+    try:
+        catenary.step(state, *step_inputs)
+    finally:
+        kernels.step = compiled
+    args = list(arguments[0])
+    args[5] = True  # predict
+    c = catenary
+    st = c.structure
+    element = c._contact_element(step_inputs[0])
+    d1 = c.factor.solve(c._rhs)
+    mass, stiffness, damping = c._matrices
+    w = c.force_weight
+
+    def predict_rhs():
+        kernels.predict_rhs(state.displacement, state.velocity, state.acceleration, c.load, c.load,
+                            c._coefficients, mass, stiffness, damping, c._damping is not None,
+                            c._d_pred, c._v_pred, c._operand, c._rhs)
+
+    def contact():
+        ns = kernels.resolve_contact(d1, st.dropper_top, st.dropper_bottom, c.shape.dropper_preload,
+                                     st.dropper_stiffness, c._dropper_coupling, st.droppers_linear, element.dofs,
+                                     element.dropper_coupling, element.self_block, c._shape, step_inputs[1],
+                                     step_inputs[2], c.contact_stiffness, w, True, c.max_active_set_iterations,
+                                     c._slack, 0, c._correction, c._scratch, c._new_slack, c._result)
+        kernels.add_response(d1, w * c._result[0], c._shape, element.columns, ns, c._slack, c._correction, w,
+                             c._dropper_columns)
+
+    v1, a1 = np.empty_like(d1), np.empty_like(d1)
+    parts = {
+        "predictor and right-hand side": predict_rhs,
+        "solve": lambda: solve_into(*c.factor.factors, c._rhs, d1),
+        "active set and its response": contact,
+        "correction": lambda: kernels.correct(d1, c._d_pred, c._v_pred, c.scheme.beta, c.scheme.gamma,
+                                              c.scheme.h, v1, a1),
+        "compiled step (kernels.step)": lambda: compiled(*args),
+        "catenary step (CatenaryDynamics.step)": fresh_step,
+        "step repeated at frozen time": lambda: catenary.step(state, *step_inputs),
+    }
+    return {label: median_seconds_per_call(f) for label, f in parts.items()}
+
+
+def print_split(split, floor, run):
+    section(f"2b. Split of the catenary step at {SPEED_KMH:g} km/h (median of {BATCHES} batches of "
+            f"{CALLS_PER_BATCH} calls)")
+    whole = split["catenary step (CatenaryDynamics.step)"]
+    compiled = split["compiled step (kernels.step)"]
+    rows = [(label, f"{t * 1e6:8.1f} us   {t / whole:5.0%}") for label, t in split.items()]
+    rows.insert(5, ("Python around it (step - compiled)", f"{(whole - compiled) * 1e6:8.1f} us   "
+                                                          f"{(whole - compiled) / whole:5.0%}"))
+    solves = run["solves_per_step"] * floor["solve_s"]
+    ratio = whole / solves
+    rows.append(("catenary step / (solves per step x solve)",
+                 f"{ratio:8.2f}     ({run['solves_per_step']:.3f} x {floor['solve_s'] * 1e6:.1f} us; aim <= "
+                 f"{STEP_AIM}: {'reached' if ratio <= STEP_AIM else 'not reached'})"))
+    rows.append(("the run's step / catenary step", f"{run['us_per_step'] / (whole * 1e6):8.2f}     (the rest: "
+                                                     f"pantograph, recording, the loop)"))
+    table(rows)
+    return ratio
+
+
 # -- 3. numba against LAPACK and scipy ---------------------------------------------------------
 
 def effective_matrix(catenary):
@@ -285,7 +400,7 @@ def measure_peak_memory():
 
 
 def print_peak_memory(peak_mib):
-    section(f"4. Peak memory of one full {SPEED_KMH:g} km/h run (child process, max RSS)")
+    section(f"4. Peak memory of one full {SPEED_KMH:g} km/h run, 10 spans (child process, max RSS)")
     table([("peak RSS", f"{peak_mib:8.0f} MiB   target < {PEAK_TARGET_MIB:.0f} MiB: "
                         f"{'PASS' if peak_mib < PEAK_TARGET_MIB else 'FAIL'}")])
 
@@ -437,6 +552,69 @@ def print_multibody_scenario(run, cosim, model):
                              f"{model['step_s'] * 1e6:.0f} us, {model['step_s'] / loop_per_step:.0%} of it)")])
 
 
+# -- 8. scale -------------------------------------------------------------------------------------
+
+SCALE_SPANS = (10, 20, 40, 80)
+SCALE_SPEED_KMH = 300.0
+SCALE_STEPS = 60      # steps per batch
+SCALE_PEAK_TARGET_MIB = 1024.0  # hard, the 80-span line
+
+
+def scale_catenary(n_spans):
+    return catenary_fmu.build(catenary_defaults().with_overrides({"geometry.n_spans": n_spans}))
+
+
+def measure_scale():
+    """Cost per standalone step at 300 km/h against the number of spans: BATCHES batches of
+    SCALE_STEPS steps from static contact at the third support (the first batch also warms up)."""
+    rows = []
+    for n_spans in SCALE_SPANS:
+        catenary = scale_catenary(n_spans)
+        lay = catenary.structure.layout
+        x_start = float(lay.x[lay.support_nodes[2]])
+        pantograph_steps(catenary, SCALE_SPEED_KMH, x_start, SCALE_STEPS)
+        per_step = []
+        solves = catenary.n_solves
+        for _ in range(BATCHES):
+            begin = time.perf_counter()
+            pantograph_steps(catenary, SCALE_SPEED_KMH, x_start, SCALE_STEPS)
+            per_step.append((time.perf_counter() - begin) / SCALE_STEPS)
+        rows.append({"spans": n_spans, "dofs": catenary.structure.n_dofs, "step_s": statistics.median(per_step),
+                     "solves_per_step": (catenary.n_solves - solves) / (BATCHES * SCALE_STEPS)})
+        del catenary
+    return rows
+
+
+def child_scale_run():
+    """The 80-span line built and stepped; prints its own peak RSS [kB] (the parent's count of its
+    children's peak is the largest of all of them)."""
+    catenary = scale_catenary(SCALE_SPANS[-1])
+    lay = catenary.structure.layout
+    pantograph_steps(catenary, SCALE_SPEED_KMH, float(lay.x[lay.support_nodes[2]]), 5 * SCALE_STEPS)
+    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+
+
+def measure_scale_memory():
+    child = subprocess.run([sys.executable, os.path.abspath(__file__), SCALE_CHILD_FLAG],
+                           env={**os.environ, **SINGLE_THREAD}, check=True, capture_output=True, text=True)
+    return int(child.stdout.split()[-1]) / 1024.0  # kB on Linux
+
+
+def print_scale(rows, peak_mib):
+    section(f"8. Scale: standalone steps at {SCALE_SPEED_KMH:g} km/h against the number of spans "
+            f"(median of {BATCHES} batches of {SCALE_STEPS} steps)")
+    first = rows[0]
+    lines = [("spans", f"{'unknowns':>9} {'us/step':>9} {'us/1000 unknowns':>17} {'solves/step':>12} "
+                       f"{'step / 10-span step':>20}")]
+    for r in rows:
+        lines.append((f"{r['spans']}", f"{r['dofs']:9d} {r['step_s'] * 1e6:9.1f} {r['step_s'] * 1e9 / r['dofs']:17.2f} "
+                                       f"{r['solves_per_step']:12.3f} {r['step_s'] / first['step_s']:20.2f}"))
+    lines.append((f"peak memory, {SCALE_SPANS[-1]} spans", f"{peak_mib:9.0f} MiB (build and {5 * SCALE_STEPS} "
+                                                           f"steps; target < {SCALE_PEAK_TARGET_MIB:.0f} MiB: "
+                                                           f"{'PASS' if peak_mib < SCALE_PEAK_TARGET_MIB else 'FAIL'})"))
+    table(lines)
+
+
 # -- main --------------------------------------------------------------------------------------
 
 def main():
@@ -449,6 +627,7 @@ def main():
     catenary = catenary_fmu.build(catenary_defaults())
     floor = measure_floor(catenary, run)
     print_floor(floor)
+    step_ratio = print_split(measure_split(catenary), floor, run)
 
     solvers, products = compare_solvers(catenary), compare_mass_products(catenary)
     print_comparisons(solvers, products)
@@ -463,16 +642,21 @@ def main():
     print_multibody_model(multibody)
     print_multibody_scenario(measure_multibody_scenario(), cosim, multibody)
 
+    scale_peak_mib = measure_scale_memory()
+    print_scale(measure_scale(), scale_peak_mib)
+
     rtf_ok = run["rtf"] <= RTF_TARGET
-    peak_ok = peak_mib < PEAK_TARGET_MIB
+    peak_ok = peak_mib < PEAK_TARGET_MIB and scale_peak_mib < SCALE_PEAK_TARGET_MIB
     cosim_ok = cosim_ratio <= COSIM_TARGET_RATIO
     comparisons_ok = agrees(solvers) and agrees(products)
     print(f"\nRTF {run['rtf']:.3f} (target {RTF_TARGET}: {'PASS' if rtf_ok else 'FAIL'}, "
           f"aim {RTF_AIM}: {'reached' if run['rtf'] <= RTF_AIM else 'not reached'}); "
-          f"floor ratio {floor['ratio']:.1f}; "
+          f"floor ratio {floor['ratio']:.1f}; catenary step {step_ratio:.2f}x its solves "
+          f"(aim {STEP_AIM}: {'reached' if step_ratio <= STEP_AIM else 'not reached'}); "
           f"solve speed-up vs LAPACK {solvers['other_s'] / solvers['numba_s']:.2f}x; "
           f"M x speed-up vs CSR {products['other_s'] / products['numba_s']:.2f}x; "
-          f"peak {peak_mib:.0f} MiB (target {PEAK_TARGET_MIB:.0f}: {'PASS' if peak_ok else 'FAIL'}); "
+          f"peak {peak_mib:.0f} MiB (target {PEAK_TARGET_MIB:.0f}), {SCALE_SPANS[-1]} spans "
+          f"{scale_peak_mib:.0f} MiB (target {SCALE_PEAK_TARGET_MIB:.0f}): {'PASS' if peak_ok else 'FAIL'}; "
           f"co-simulation {cosim_ratio:.2f}x standalone (target {COSIM_TARGET_RATIO}x: "
           f"{'PASS' if cosim_ok else 'FAIL'})"
           + ("" if comparisons_ok else "; comparison MISMATCH"))
@@ -483,5 +667,7 @@ def main():
 if __name__ == "__main__":
     if CHILD_FLAG in sys.argv[1:]:
         child_full_run()
+    elif SCALE_CHILD_FLAG in sys.argv[1:]:
+        child_scale_run()
     else:
         sys.exit(main())

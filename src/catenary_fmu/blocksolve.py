@@ -115,6 +115,25 @@ class BlockTridiagonal:
         """(L, D⁻¹, U, coupled) as :func:`solve_into` takes them."""
         return self._lower, self._diag_inv, self._upper, self._coupled
 
+    def solve_columns(self, columns: sp.spmatrix, rows: np.ndarray | None = None) -> np.ndarray:
+        """A⁻¹ c for each column c of the sparse ``columns`` (n, k), as rows: (k, n), or only the
+        entries ``rows`` of each: (k, len(rows)).
+
+        One column at a time (the same numbers as :meth:`solve` of each), so that only the result is
+        held and never an n×k dense right-hand side (a long line has n×k in the gigabytes).
+        """
+        columns = sp.csc_matrix(columns)
+        columns.sum_duplicates()
+        out = np.empty((columns.shape[1], self.n if rows is None else len(rows)))
+        unit, x = np.zeros(self.n), np.empty(self.n)
+        for j in range(columns.shape[1]):
+            entries = slice(columns.indptr[j], columns.indptr[j + 1])
+            unit[columns.indices[entries]] = columns.data[entries]
+            solve_into(*self.factors, unit, x)
+            unit[columns.indices[entries]] = 0.0
+            out[j] = x if rows is None else x[rows]
+        return out
+
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """Solve for one right-hand side (n,) or several (n, k)."""
         rhs = np.asarray(rhs, dtype=float)

@@ -106,8 +106,7 @@ class CatenaryDynamics:
         self._matrices = tuple(kernels.by_diagonals(m, n) for m in (structure.mass, structure.stiffness,
                                                                        self._damping))
         top, bottom = structure.dropper_top, structure.dropper_bottom
-        pattern = structure.dropper_pattern().toarray()
-        self._dropper_columns = np.ascontiguousarray(solve(self.factor, pattern).T)  # (nd, n)
+        self._dropper_columns = self.factor.solve_columns(structure.dropper_pattern())  # (nd, n)
         self._dropper_coupling = self._dropper_columns[:, bottom] - self._dropper_columns[:, top]
         # What kernels.step takes that stays the same from step to step, in its order.
         self._constants = (self._coefficients, self.load, *self._matrices[0], *self._matrices[1],

@@ -3,7 +3,7 @@
 - ``predict_rhs`` and ``correct``: the operations of
   :class:`modelkit.integrators.GeneralizedAlpha` fused into single passes over
   the 9000-odd unknowns (``tests/test_integrators.py`` checks both give the same numbers);
-- ``_resolve_contact``: the active-set resolution of slack droppers and contact on
+- ``resolve_contact`` and ``add_response``: the active-set resolution of slack droppers and contact on
   the reduced system (described in :mod:`catenary_fmu.dynamics`);
 - ``step``: prediction, right-hand side, the block-tridiagonal solve
   (:mod:`catenary_fmu.blocksolve`), the active set, its response, the correction
@@ -140,7 +140,7 @@ def _reduced_solve(slack, ns, touching, tension0, contact_coupling, dropper_coup
 
 
 @njit(cache=True, boundscheck=False)
-def _resolve_contact(d0, top, bottom, preload, kd, dropper_coupling, droppers_linear, element_dofs,
+def resolve_contact(d0, top, bottom, preload, kd, dropper_coupling, droppers_linear, element_dofs,
                      element_dropper_coupling, element_self_block, shape, head_free, head_compliance, kc, w,
                      was_touching, max_iterations, slack, ns, correction, scratch, new_slack,
                      result):  # pragma: no cover - compiled
@@ -198,6 +198,24 @@ def _resolve_contact(d0, top, bottom, preload, kd, dropper_coupling, droppers_li
         ns, touching = n_new, new_touching
     result[0], result[1], result[2], result[3] = force, wire, head, iterations
     return ns
+
+
+@njit(cache=True, boundscheck=False)
+def add_response(d1, weighted_force, shape, element_columns, ns, slack, correction, w,
+                 dropper_columns):  # pragma: no cover - compiled
+    """d₁ += w f Σ_k N_k g_k + Σ_slack w c_j g_j: the response to the contact force and the slack
+    droppers' corrections (``weighted_force`` = w f), the contact's four columns in one pass."""
+    if weighted_force != 0.0:  # a zero N_k adds zeros
+        w0, w1, w2, w3 = (weighted_force * shape[0], weighted_force * shape[1], weighted_force * shape[2],
+                          weighted_force * shape[3])
+        g0, g1, g2, g3 = element_columns[0], element_columns[1], element_columns[2], element_columns[3]
+        for i in range(d1.size):
+            d1[i] = d1[i] + w0 * g0[i] + w1 * g1[i] + w2 * g2[i] + w3 * g3[i]
+    for p in range(ns):
+        weight = w * correction[p]
+        column = dropper_columns[slack[p]]
+        for i in range(d1.size):
+            d1[i] += weight * column[i]
 
 
 @njit(cache=True, boundscheck=False)
@@ -259,20 +277,10 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
     x0, length = element_geometry[0], element_geometry[1]
     xi = (x_contact - x0) / length
     hermite_into(xi, length, shape)
-    ns = _resolve_contact(d1, top, bottom, preload, kd, dropper_coupling, droppers_linear, element_dofs,
+    ns = resolve_contact(d1, top, bottom, preload, kd, dropper_coupling, droppers_linear, element_dofs,
                           element_dropper_coupling, element_self_block, shape, head_free, head_compliance, kc, w,
                           contact_force > 0.0, max_iterations, slack, ns, correction, scratch, new_slack, result)
-    force = result[0]
-    if force != 0.0:  # d₁ += w f Σ_k N_k g_k, in one pass (a zero N_k adds zeros)
-        w0, w1, w2, w3 = w * force * shape[0], w * force * shape[1], w * force * shape[2], w * force * shape[3]
-        g0, g1, g2, g3 = element_columns[0], element_columns[1], element_columns[2], element_columns[3]
-        for i in range(d1.size):
-            d1[i] = d1[i] + w0 * g0[i] + w1 * g1[i] + w2 * g2[i] + w3 * g3[i]
-    for p in range(ns):
-        weight = w * correction[p]
-        column = dropper_columns[slack[p]]
-        for i in range(d1.size):
-            d1[i] += weight * column[i]
+    add_response(d1, w * result[0], shape, element_columns, ns, slack, correction, w, dropper_columns)
     correct(d1, d_pred, v_pred, beta, gamma, h, v1, a1)
 
     static = 0.0

@@ -107,8 +107,8 @@ class CatenaryModel:
         ``ContactSolveError`` (a ``StepMayShrink``: a smaller step may settle)."""
         x, head = self._position(inputs), finite_input(inputs, "head_height_m")
         motion, contact = self.stepper(h).step(state.motion, x, head, 0.0)
-        return CatenaryState(motion, float(contact.force_N), float(contact.wire_height_m), float(contact.uplift_m),
-                             float(contact.lateral_position_m), int(contact.iterations))
+        return CatenaryState(motion, contact.force_N, contact.wire_height_m, contact.uplift_m,
+                             contact.lateral_position_m, contact.iterations)
 
     def outputs(self, state: CatenaryState) -> dict:
         return {"contact_force_N": state.contact_force_N, "wire_height_m": state.wire_height_m,

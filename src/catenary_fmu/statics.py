@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from modelkit.errors import ModelError
 
@@ -73,23 +74,23 @@ def find_shape(structure: Structure, presag: float = 0.0, tolerance: float = 2e-
                max_iterations: int = 50) -> StaticShape:
     lay = structure.layout
     factor = factorize(structure.stiffness)
-    patterns = [structure.dropper_pattern(), structure.arm_pattern()]
-    influence = np.hstack([solve(factor, pat.toarray()) for pat in patterns])
+    loads = sp.hstack([structure.dropper_pattern(), structure.arm_pattern()]).tocsc()  # one column an unknown
     watched = np.concatenate([structure.dropper_bottom, lay.dof(structure.arm_nodes, CONTACT_W)])
     target = np.concatenate([presag_targets(structure, presag), np.zeros(structure.arm_nodes.size)])
-    jacobian = influence[watched]
+    jacobian = factor.solve_columns(loads, watched).T  # heights at the watched unknowns per unit unknown
     base = solve(factor, structure.gravity_load)
     nd = structure.dropper_top.size
     unknowns = np.zeros(nd + structure.arm_nodes.size)
     for iteration in range(1, max_iterations + 1):
         unknowns -= np.linalg.solve(jacobian, base[watched] + jacobian @ unknowns - target)
-        displacement = base + influence @ unknowns
-        error = np.abs(displacement[watched] - target).max()
+        error = np.abs(base[watched] + jacobian @ unknowns - target).max()
         if error < tolerance:
             break
     else:
         raise ShapeFindingError(f"shape finding did not reach {tolerance * 1e3:.2f} mm in {max_iterations} "
                                 f"iterations (error {error * 1e3:.3f} mm)")
+    displacement = base + solve(factor, loads @ unknowns)
+    error = np.abs(displacement[watched] - target).max()
     stretch = displacement[structure.dropper_top] - displacement[structure.dropper_bottom]
     tension = unknowns[:nd] + structure.dropper_stiffness * stretch
     if np.any(tension <= 0):
