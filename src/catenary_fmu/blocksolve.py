@@ -121,6 +121,13 @@ class BlockTridiagonal:
 
         One column at a time (the same numbers as :meth:`solve` of each), so that only the result is
         held and never an n×k dense right-hand side (a long line has n×k in the gigabytes).
+
+        >>> a = sp.csr_matrix(4 * np.eye(16) + np.eye(16, k=1) + np.eye(16, k=-1))
+        >>> factor, loads = BlockTridiagonal(a), sp.random(16, 3, density=0.3, random_state=0)
+        >>> bool(np.array_equal(factor.solve_columns(loads), factor.solve(loads.toarray()).T))
+        True
+        >>> bool(np.array_equal(factor.solve_columns(loads, [2, 5]), factor.solve(loads.toarray())[[2, 5]].T))
+        True
         """
         columns = sp.csc_matrix(columns)
         columns.sum_duplicates()
