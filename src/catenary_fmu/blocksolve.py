@@ -6,7 +6,9 @@ tridiagonal. LAPACK's banded solve (``dpbtrs``) runs a chain of short scalar
 dot products; here each block row is an 8×8 matrix–vector product with
 independent rows (``make bench`` compares both: 2–5 times faster here).
 Away from the steady arms the blocks do not couple the vertical and lateral
-planes, and only their two diagonal quarters are multiplied.
+planes: only their two diagonal 4×4 quarters are stored and multiplied (the
+cross quarters only for the blocks that have them), each transposed so that
+its four rows are computed side by side in vector registers.
 Block elimination without pivoting is stable since the matrices are symmetric
 positive definite (every Schur complement is too).
 
@@ -33,16 +35,24 @@ NEGLIGIBLE = 1e-30
 
 
 @njit(cache=True, inline="always")
-def _dot4(m, r, c, y0, y1, y2, y3):  # pragma: no cover - compiled
-    return m[r, c] * y0 + m[r, c + 1] * y1 + m[r, c + 2] * y2 + m[r, c + 3] * y3
+def _quarter(m, y0, y1, y2, y3):  # pragma: no cover - compiled
+    """The four rows of a 4×4 quarter times (y0, y1, y2, y3), ``m`` its transpose: row r is
+    ((q_r0 y0 + q_r1 y1) + q_r2 y2) + q_r3 y3, the four rows independent (they vectorise)."""
+    return (m[0, 0] * y0 + m[1, 0] * y1 + m[2, 0] * y2 + m[3, 0] * y3,
+            m[0, 1] * y0 + m[1, 1] * y1 + m[2, 1] * y2 + m[3, 1] * y3,
+            m[0, 2] * y0 + m[1, 2] * y1 + m[2, 2] * y2 + m[3, 2] * y3,
+            m[0, 3] * y0 + m[1, 3] * y1 + m[2, 3] * y2 + m[3, 3] * y3)
 
 
 @njit(cache=True, boundscheck=False)
-def solve_into(lower, diag_inv, upper, coupled, b, x):  # pragma: no cover - compiled
+def solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b,
+               x):  # pragma: no cover - compiled
     """x = A⁻¹ b with A = L D U: forward y_i = b_i − L_i y_{i−1}, backward x_i = D_i⁻¹ y_i − U_i x_{i+1}.
 
-    In a block whose factors do not couple unknowns 0–3 (vertical) with 4–7 (lateral),
-    only the two diagonal quarters are multiplied.
+    The factors as :meth:`BlockTridiagonal.factors` packs them: each block's two diagonal
+    quarters (vertical, lateral), transposed, (nb, 2, 4, 4); the two cross quarters (vertical
+    rows × lateral columns, then lateral × vertical) only of the blocks that have them, at
+    ``cross[i]`` (−1 for none). A quarter's product is added after the diagonal quarter's.
     """
     nb = lower.shape[0]
     for r in range(8):
@@ -50,37 +60,51 @@ def solve_into(lower, diag_inv, upper, coupled, b, x):  # pragma: no cover - com
     for i in range(1, nb):
         p = (i - 1) * 8
         y0, y1, y2, y3, y4, y5, y6, y7 = x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5], x[p + 6], x[p + 7]
-        m = lower[i]
-        full = coupled[i]
-        for r in range(4):
-            s = _dot4(m, r, 0, y0, y1, y2, y3)
-            if full:
-                s += _dot4(m, r, 4, y4, y5, y6, y7)
-            x[p + 8 + r] = b[p + 8 + r] - s
-        for r in range(4, 8):
-            s = _dot4(m, r, 4, y4, y5, y6, y7)
-            if full:
-                s += _dot4(m, r, 0, y0, y1, y2, y3)
-            x[p + 8 + r] = b[p + 8 + r] - s
-    z = np.zeros(8)  # x_{i+1}, zero beyond the last block
+        s0, s1, s2, s3 = _quarter(lower[i, 0], y0, y1, y2, y3)
+        l0, l1, l2, l3 = _quarter(lower[i, 1], y4, y5, y6, y7)
+        k = cross[i]
+        if k >= 0:
+            t0, t1, t2, t3 = _quarter(lower_cross[k, 0], y4, y5, y6, y7)
+            s0, s1, s2, s3 = s0 + t0, s1 + t1, s2 + t2, s3 + t3
+            t0, t1, t2, t3 = _quarter(lower_cross[k, 1], y0, y1, y2, y3)
+            l0, l1, l2, l3 = l0 + t0, l1 + t1, l2 + t2, l3 + t3
+        q = p + 8
+        x[q], x[q + 1], x[q + 2], x[q + 3] = b[q] - s0, b[q + 1] - s1, b[q + 2] - s2, b[q + 3] - s3
+        x[q + 4], x[q + 5], x[q + 6], x[q + 7] = b[q + 4] - l0, b[q + 5] - l1, b[q + 6] - l2, b[q + 7] - l3
+    z0 = z1 = z2 = z3 = z4 = z5 = z6 = z7 = 0.0  # x_{i+1}, zero beyond the last block
     for i in range(nb - 1, -1, -1):
         p = i * 8
         y0, y1, y2, y3, y4, y5, y6, y7 = x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5], x[p + 6], x[p + 7]
-        z0, z1, z2, z3, z4, z5, z6, z7 = z[0], z[1], z[2], z[3], z[4], z[5], z[6], z[7]
-        d, u = diag_inv[i], upper[i]
-        full = coupled[i]
-        for r in range(4):
-            s = _dot4(d, r, 0, y0, y1, y2, y3) - _dot4(u, r, 0, z0, z1, z2, z3)
-            if full:
-                s += _dot4(d, r, 4, y4, y5, y6, y7) - _dot4(u, r, 4, z4, z5, z6, z7)
-            z[r] = s
-        for r in range(4, 8):
-            s = _dot4(d, r, 4, y4, y5, y6, y7) - _dot4(u, r, 4, z4, z5, z6, z7)
-            if full:
-                s += _dot4(d, r, 0, y0, y1, y2, y3) - _dot4(u, r, 0, z0, z1, z2, z3)
-            z[r] = s
-        for r in range(8):
-            x[p + r] = z[r]
+        a0, a1, a2, a3 = _quarter(diag_inv[i, 0], y0, y1, y2, y3)
+        c0, c1, c2, c3 = _quarter(upper[i, 0], z0, z1, z2, z3)
+        s0, s1, s2, s3 = a0 - c0, a1 - c1, a2 - c2, a3 - c3
+        a0, a1, a2, a3 = _quarter(diag_inv[i, 1], y4, y5, y6, y7)
+        c0, c1, c2, c3 = _quarter(upper[i, 1], z4, z5, z6, z7)
+        l0, l1, l2, l3 = a0 - c0, a1 - c1, a2 - c2, a3 - c3
+        k = cross[i]
+        if k >= 0:
+            a0, a1, a2, a3 = _quarter(diag_inv_cross[k, 0], y4, y5, y6, y7)
+            c0, c1, c2, c3 = _quarter(upper_cross[k, 0], z4, z5, z6, z7)
+            s0, s1, s2, s3 = s0 + (a0 - c0), s1 + (a1 - c1), s2 + (a2 - c2), s3 + (a3 - c3)
+            a0, a1, a2, a3 = _quarter(diag_inv_cross[k, 1], y0, y1, y2, y3)
+            c0, c1, c2, c3 = _quarter(upper_cross[k, 1], z0, z1, z2, z3)
+            l0, l1, l2, l3 = l0 + (a0 - c0), l1 + (a1 - c1), l2 + (a2 - c2), l3 + (a3 - c3)
+        z0, z1, z2, z3, z4, z5, z6, z7 = s0, s1, s2, s3, l0, l1, l2, l3
+        x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5], x[p + 6], x[p + 7] = z0, z1, z2, z3, z4, z5, z6, z7
+
+
+def _diagonal_quarters(factor: np.ndarray) -> np.ndarray:
+    """(nb, 2, 4, 4): each block's vertical and lateral diagonal quarter, transposed."""
+    half = BLOCK // 2
+    return np.ascontiguousarray(np.stack([factor[:, :half, :half], factor[:, half:, half:]], axis=1)
+                                .transpose(0, 1, 3, 2))
+
+
+def _cross_quarters(factor: np.ndarray) -> np.ndarray:
+    """(k, 2, 4, 4) for k blocks: vertical × lateral and lateral × vertical quarter, transposed."""
+    half = BLOCK // 2
+    return np.ascontiguousarray(np.stack([factor[:, :half, half:], factor[:, half:, :half]], axis=1)
+                                .transpose(0, 1, 3, 2))
 
 
 class BlockTridiagonal:
@@ -103,17 +127,20 @@ class BlockTridiagonal:
         scale = abs(matrix).max()
         for factor in (lower, diag_inv, upper):
             factor[np.abs(factor) * scale < NEGLIGIBLE * np.abs(factor).max() * scale] = 0.0
-        self._lower, self._diag_inv, self._upper = lower, diag_inv, upper
         half = BLOCK // 2
-        self._coupled = np.zeros(nb, dtype=np.bool_)
+        coupled = np.zeros(nb, dtype=np.bool_)
         for factor in (lower, diag_inv, upper):
-            self._coupled |= np.any(factor[:, :half, half:] != 0, axis=(1, 2)) | np.any(factor[:, half:, :half] != 0, axis=(1, 2))
+            coupled |= np.any(factor[:, :half, half:] != 0, axis=(1, 2)) | np.any(factor[:, half:, :half] != 0, axis=(1, 2))
+        cross = np.full(nb, -1, dtype=np.int64)
+        cross[coupled] = np.arange(np.count_nonzero(coupled))
+        self._factors = (*(_diagonal_quarters(f) for f in (lower, diag_inv, upper)),
+                         *(_cross_quarters(f[coupled]) for f in (lower, diag_inv, upper)), cross)
         self.n = n
 
     @property
-    def factors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(L, D⁻¹, U, coupled) as :func:`solve_into` takes them."""
-        return self._lower, self._diag_inv, self._upper, self._coupled
+    def factors(self) -> tuple[np.ndarray, ...]:
+        """The factors packed as :func:`solve_into` takes them."""
+        return self._factors
 
     def solve_columns(self, columns: sp.spmatrix, rows: np.ndarray | None = None) -> np.ndarray:
         """A⁻¹ c for each column c of the sparse ``columns`` (n, k), as rows: (k, n), or only the

@@ -26,13 +26,14 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
+import scipy.sparse as sp
 
 from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink
 from . import kernels
 from .kernels import hermite
 from .geometry import CONTACT_V, CONTACT_VSLOPE, CONTACT_W, CONTACT_WSLOPE
-from .statics import StaticShape, factorize, solve
+from .statics import StaticShape, factorize
 from .structure import Structure
 
 class ContactSolveError(StepMayShrink, RuntimeError):
@@ -173,9 +174,9 @@ class CatenaryDynamics:
         cols = self._node_columns.get(node)
         if cols is None:
             lay = self.structure.layout
-            unit = np.zeros((self.structure.n_dofs, 2))
-            unit[[lay.dof(node, CONTACT_W), lay.dof(node, CONTACT_WSLOPE)], [0, 1]] = 1.0
-            cols = np.ascontiguousarray(solve(self.factor, unit).T)
+            unit = sp.csc_matrix(([1.0, 1.0], ([lay.dof(node, CONTACT_W), lay.dof(node, CONTACT_WSLOPE)], [0, 1])),
+                                 shape=(self.structure.n_dofs, 2))
+            cols = self.factor.solve_columns(unit)
             self.n_solves += 2
             self._node_columns[node] = cols
             if len(self._node_columns) > 4:

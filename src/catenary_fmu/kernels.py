@@ -244,7 +244,8 @@ def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force,
 @njit(cache=True, boundscheck=False)
 def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
          coefficients, load, mass_offsets, mass_values, stiffness_offsets, stiffness_values,
-         damping_offsets, damping_values, damped, node_x, lower, diag_inv, upper, coupled,
+         damping_offsets, damping_values, damped, node_x, lower, diag_inv, upper, lower_cross,
+         diag_inv_cross, upper_cross, cross,
          top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
          element_dofs, element_columns, element_dropper_coupling, element_self_block, element_geometry,
          x_contact, head_free, head_compliance, kc, max_iterations,
@@ -272,7 +273,7 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
         predict_rhs(d, v, a, load, load_old, coefficients, (mass_offsets, mass_values),
                     (stiffness_offsets, stiffness_values), (damping_offsets, damping_values), damped,
                     d_pred, v_pred, work, rhs)
-    solve_into(lower, diag_inv, upper, coupled, rhs, d1)
+    solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, d1)
 
     x0, length = element_geometry[0], element_geometry[1]
     xi = (x_contact - x0) / length
