@@ -6,7 +6,7 @@ Sections:
    1 ms step), repeated 3 times after a short warm-up run that loads the numba
    caches: median wall time of the time loop, real-time factor (wall /
    simulated), cost per step and banded solves per step. Hard target:
-   real-time factor <= 0.5; aim: 0.2 (reported, not enforced).
+   real-time factor <= 0.5; aim: 0.1 (issue 14; reported, not enforced).
 2. Solver floor and the split of the catenary step: one ``BlockTridiagonal.solve``
    of the same catenary, how far the time step is from it, (loop wall time) /
    (solve cost x steps) and (loop wall time) / (solve cost x solves made); the cost
