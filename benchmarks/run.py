@@ -285,12 +285,27 @@ def measure_split(catenary):
         "catenary step (CatenaryDynamics.step)": fresh_step,
         "step repeated at frozen time": lambda: catenary.step(state, *step_inputs),
     }
-    return {label: median_seconds_per_call(f) for label, f in parts.items()}
+    return interleaved_medians(parts)
+
+
+def interleaved_medians(functions, calls=CALLS_PER_BATCH, batches=BATCHES):
+    """Median seconds per call of each of ``functions`` (label -> function), their batches in turns
+    (a burst of load on the shared machine then falls on every part alike)."""
+    for function in functions.values():
+        function()
+    per_call = {label: [] for label in functions}
+    for _ in range(batches):
+        for label, function in functions.items():
+            start = time.perf_counter()
+            for _ in range(calls):
+                function()
+            per_call[label].append((time.perf_counter() - start) / calls)
+    return {label: statistics.median(times) for label, times in per_call.items()}
 
 
 def print_split(split, floor, run):
     section(f"2b. Split of the catenary step at {SPEED_KMH:g} km/h (median of {BATCHES} batches of "
-            f"{CALLS_PER_BATCH} calls)")
+            f"{CALLS_PER_BATCH} calls, the parts' batches in turns)")
     whole = split["catenary step (CatenaryDynamics.step)"]
     compiled = split["compiled step (kernels.step)"]
     rows = [(label, f"{t * 1e6:8.1f} us   {t / whole:5.0%}") for label, t in split.items()]
