@@ -13,7 +13,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 run: fmus
-	$(VENV)/bin/pantocat run scenarios/en50318_250kmh.ssd --out out/en50318_250kmh --overwrite
+	$(VENV)/bin/pantocat run scenarios/multidomain_160kmh.ssd --out out/multidomain_160kmh --overwrite
 
 validate: $(VENV)/.installed
 	$(VENV)/bin/pantocat validate en50318 --out out/en50318 --overwrite --json out/en50318/report.json
