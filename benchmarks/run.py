@@ -642,6 +642,64 @@ def print_scale(rows, peak_mib):
     table(lines)
 
 
+# -- 9. the multi-domain scenario ----------------------------------------------------------------
+
+MULTIDOMAIN_SCENARIO = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scenarios",
+                                    "multidomain_160kmh.ssd")
+MULTIDOMAIN_RTF_TARGET = 0.5
+
+
+def measure_multidomain_scenario():
+    """The four-FMU run (600 m at 160 km/h), with the time spent in each FMU's calls: every FMI call
+    of the master goes through ``master.fmi2.Slave._call``, timed here per component; the master's
+    own share is the rest of the time loop."""
+    import master
+    from master import fmi2
+    spent: dict[str, float] = {}
+    calls: dict[str, int] = {}
+    original = fmi2.Slave._call
+
+    def timed(slave, function, method, *args):
+        start = time.perf_counter()
+        try:
+            return original(slave, function, method, *args)
+        finally:
+            spent[slave.name] = spent.get(slave.name, 0.0) + time.perf_counter() - start
+            calls[slave.name] = calls.get(slave.name, 0) + 1
+
+    fmi2.Slave._call = timed
+    try:
+        master.simulate(MULTIDOMAIN_SCENARIO, stop_time=0.05)   # the FMUs' numba caches loaded
+        spent.clear()
+        calls.clear()
+        summary = master.simulate(MULTIDOMAIN_SCENARIO)
+    finally:
+        fmi2.Slave._call = original
+    return {"wall_s": summary.wall_time_s, "init_s": summary.initialization_time_s,
+            "simulated_s": summary.end_time - summary.start_time, "steps": summary.steps,
+            "iterations_mean": summary.iterations_per_step_mean, "spent_s": spent, "calls": calls}
+
+
+def print_multidomain_scenario(run):
+    rtf = run["wall_s"] / run["simulated_s"]
+    section("9. scenarios/multidomain_160kmh.ssd: four FMUs, iterated, 600 m at 160 km/h (one run; the time "
+            "in each FMU's FMI calls)")
+    whole = run["wall_s"]
+    rows = [("whole run", f"{whole:8.3f} s   ({run['steps']} steps, {run['iterations_mean']:.3f} iterations per "
+                          f"step, initialization {run['init_s']:.2f} s)"),
+            ("real-time factor", f"{rtf:8.3f}     target <= {MULTIDOMAIN_RTF_TARGET}: "
+                                 f"{'PASS' if rtf <= MULTIDOMAIN_RTF_TARGET else 'FAIL'} (the published "
+                                 "co-simulation: about 300)")]
+    for name, seconds in sorted(run["spent_s"].items(), key=lambda item: -item[1]):
+        rows.append((f"  {name}", f"{seconds:8.3f} s   {seconds / whole:5.1%}   "
+                                  f"{seconds / run['steps'] * 1e6:6.0f} us per step, "
+                                  f"{run['calls'][name] / run['steps']:.1f} FMI calls per step"))
+    own = whole - sum(run["spent_s"].values())
+    rows.append(("  master (the rest)", f"{own:8.3f} s   {own / whole:5.1%}   {own / run['steps'] * 1e6:6.0f} us per step"))
+    table(rows)
+    return rtf
+
+
 # -- main --------------------------------------------------------------------------------------
 
 def main():
@@ -672,6 +730,8 @@ def main():
     scale_peak_mib = measure_scale_memory()
     print_scale(measure_scale(), scale_peak_mib)
 
+    multidomain_rtf = print_multidomain_scenario(measure_multidomain_scenario())
+
     rtf_ok = run["rtf"] <= RTF_TARGET
     peak_ok = peak_mib < PEAK_TARGET_MIB and scale_peak_mib < SCALE_PEAK_TARGET_MIB
     cosim_ok = cosim_ratio <= COSIM_TARGET_RATIO
@@ -685,7 +745,8 @@ def main():
           f"peak {peak_mib:.0f} MiB (target {PEAK_TARGET_MIB:.0f}), {SCALE_SPANS[-1]} spans "
           f"{scale_peak_mib:.0f} MiB (target {SCALE_PEAK_TARGET_MIB:.0f}): {'PASS' if peak_ok else 'FAIL'}; "
           f"co-simulation {cosim_ratio:.2f}x standalone (target {COSIM_TARGET_RATIO}x: "
-          f"{'PASS' if cosim_ok else 'FAIL'})"
+          f"{'PASS' if cosim_ok else 'FAIL'}); multi-domain RTF {multidomain_rtf:.2f} (target "
+          f"{MULTIDOMAIN_RTF_TARGET}: {'PASS' if multidomain_rtf <= MULTIDOMAIN_RTF_TARGET else 'FAIL'})"
           + ("" if comparisons_ok else "; comparison MISMATCH"))
     print(f"(benchmark took {time.perf_counter() - started:.0f} s)")
     return 0 if rtf_ok and peak_ok and cosim_ok and comparisons_ok else 1

@@ -50,6 +50,9 @@ class AerodynamicModel:
     def __init__(self, table: ForceTable, p, log):
         self.table, self.p, self.log = table, p, log
         self.interpolate = table.interpolator()
+        # the last point interpolated and its loads: a feedthrough FMU is asked for the same inputs'
+        # loads when they are set (read before the step) and again by the step itself
+        self._last_point = None
         density = p["operation.air_density_kg_per_m3"] / p["air.reference_density_kg_per_m3"]
         factor = {"x": p["operation.drag_factor"], "z": p["operation.lift_factor"], "m": p["operation.moment_factor"]}
         self.scale = {name: density * factor["m" if name.endswith("moment_Nm") else name[-3]] for name in LOADS}
@@ -84,8 +87,11 @@ class AerodynamicModel:
             self.log.warn_once("aero_table_height", (
                 f"at t = {t} s the working height {height} m is outside the force table ({h[0]}-{h[-1]} m): "
                 f"the nearest edge value is used"))
-        loads = self.interpolate(self.p["operation.knee_leading"], air_speed, height)
-        return AerodynamicLoad(*(loads[name] * self.scale[name] for name in LOADS), air_speed, t)
+        point = (air_speed, height)
+        if self._last_point is None or self._last_point[0] != point:
+            loads = self.interpolate(self.p["operation.knee_leading"], air_speed, height)
+            self._last_point = (point, tuple(loads[name] * self.scale[name] for name in LOADS))
+        return AerodynamicLoad(*self._last_point[1], air_speed, t)
 
     # -- the protocol ---------------------------------------------------------------------------------
     def initial_state(self, inputs, t: float) -> AerodynamicLoad:

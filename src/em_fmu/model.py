@@ -44,6 +44,9 @@ class ElectromagneticModel:
     def __init__(self, table: ForceTable, p, log):
         self.table, self.p, self.log = table, p, log
         self.interpolate = table.interpolator()
+        # the last point interpolated and its loads per A²: a feedthrough FMU is asked for the same
+        # inputs' loads when they are set (read before the step) and again by the step itself
+        self._last_point = None
 
     @classmethod
     def from_parameters(cls, p, log, table_file: str | Path | None = None) -> "ElectromagneticModel":
@@ -69,7 +72,9 @@ class ElectromagneticModel:
             self.log.warn_once("em_table_range", (
                 f"at t = {t} s the working height {height} m or lateral position {lateral} m is outside the force "
                 f"table ({h[0]}-{h[-1]} m, {y[0]}-{y[-1]} m): the nearest edge value is used"))
-        per_A2 = self.interpolate(height, lateral)
+        if self._last_point is None or self._last_point[0] != (height, lateral):
+            self._last_point = ((height, lateral), tuple(self.interpolate(height, lateral)))
+        per_A2 = self._last_point[1]
         current = self.current_A(inputs)
         return ElectromagneticLoad(*(value * current ** 2 for value in per_A2), current, t)
 
