@@ -6,6 +6,8 @@
                  [--via fmu]
     pantocat catenary presag [--json FILE] [--set NAME=VALUE ...]
     pantocat study sensitivity [--speed KMH ...] [--json FILE] [--markdown FILE] [--set NAME=VALUE ...]
+    pantocat sweep SCENARIO --grid COMPONENT.PARAMETER=V1,V2,... [--seeds N] [--out DIR] [--scheduler ADDRESS]
+                 (see :mod:`pantocat.sweep`)
 
 ``--set`` names carry the model as a prefix: ``catenary.contact_wire.tension_N=18000``,
 ``pantograph.uplift.static_force_N=110``. Output folders (``--out``) follow
@@ -39,6 +41,7 @@ from .interrupts import exit_status, handling_signals, received
 from .parameter_sets import parameters_with_overrides
 from .outputs import OutputFolder
 from .studies import SENSITIVITY, format_markdown, run_variation
+from . import sweep
 from .validation import CASE, format_table, validate_en50318
 
 DEFAULT_SPEEDS_KMH = (250.0, 300.0)
@@ -316,6 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_set(sensitivity)
     sensitivity.add_argument("--no-progress", action="store_true", help="no progress messages")
     sensitivity.set_defaults(handler=run_study_sensitivity)
+
+    sweep.add_command(commands)
     return parser
 
 

@@ -10,6 +10,10 @@
   so that no file of an older run ever sits beside a newer one. Files it did not
   write are left alone. An earlier run that wrote nothing but its summary (its
   input was refused) holds nothing to protect: it is replaced without asking.
+- A command that resumes its own earlier work (``pantocat sweep``) passes
+  ``resume=True`` once it has judged the earlier summary to be of the same work:
+  an earlier summary of the same command is then taken over, its files kept and
+  still listed, nothing removed.
 - ``summary.json`` is written at the start (``"status": "running"``,
   ``"complete": false``) and rewritten as the command goes and at its end:
   ``"complete"``, ``"failed"`` or ``"interrupted"``, with the ``reason``. It lists
@@ -35,13 +39,21 @@ class OutputFolderError(ValueError):
     """The output folder cannot be used; the message names it (a ValueError: unusable input)."""
 
 
-def _earlier_files(folder: Path) -> list[str] | None:
-    """The files an earlier run listed in ``folder/summary.json`` (None: no readable summary)."""
+def earlier_summary(folder: str | Path) -> dict | None:
+    """The summary an earlier command left in ``folder`` (None: no readable one)."""
     try:
-        summary = json.loads((folder / SUMMARY).read_text(encoding="utf-8"))
+        summary = json.loads((Path(folder) / SUMMARY).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    files = summary.get("files") if isinstance(summary, dict) else None
+    return summary if isinstance(summary, dict) else None
+
+
+def _earlier_files(folder: Path) -> list[str] | None:
+    """The files an earlier run listed in ``folder/summary.json`` (None: no readable summary)."""
+    summary = earlier_summary(folder)
+    if summary is None:
+        return None
+    files = summary.get("files")
     return [f for f in files if isinstance(f, str)] if isinstance(files, list) else []
 
 
@@ -68,21 +80,25 @@ class OutputFolder:
     """The folder a command writes; see the module docstring for the policy.
 
     ``command`` names the command in the summary (``"run"``, ``"validate en50318"``).
+    ``resume``: take over an earlier summary of ``command`` in the folder, keeping its files
+    (``resumed`` tells whether there was one).
     """
 
-    def __init__(self, path: str | Path, command: str, *, overwrite: bool = False, option: str = "--out"):
+    def __init__(self, path: str | Path, command: str, *, overwrite: bool = False, option: str = "--out",
+                 resume: bool = False):
         self.path = Path(path)
         self.option = option
         self.files: list[str] = [SUMMARY]
         self.summary: dict = {"command": command, "status": "running", "complete": False,
                               "reason": None, "files": self.files}
-        self._claim(overwrite)
+        self.resumed = False
+        self._claim(overwrite, resume)
         self.save()
 
     def _refuse(self, why: str) -> OutputFolderError:
         return OutputFolderError(f"{self.option} {self.path}: {why}")
 
-    def _claim(self, overwrite: bool) -> None:
+    def _claim(self, overwrite: bool, resume: bool) -> None:
         path = self.path
         if path.exists() and not path.is_dir():
             raise self._refuse("is a file, not a folder")
@@ -106,6 +122,11 @@ class OutputFolder:
         if not held:
             return
         earlier = _earlier_files(path)
+        if resume and not overwrite and earlier is not None \
+                and earlier_summary(path).get("command") == self.summary["command"]:
+            self.files[:] = [SUMMARY] + [name for name in earlier if name != SUMMARY]
+            self.resumed = True
+            return
         if earlier is not None and held == [SUMMARY] and set(earlier) <= {SUMMARY}:
             overwrite = True  # a refused attempt: nothing but its summary
         if not overwrite:
