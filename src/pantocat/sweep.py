@@ -13,7 +13,8 @@ The sweep writes, in ``DIR`` (default ``out/<scenario>_sweep``):
 
 - ``runs/<name>/``: each run's folder as ``pantocat run`` writes it, the name made of the
   bindings (:func:`run_name`);
-- ``sweep.parquet`` and ``sweep.csv``: one row per run (:data:`COLUMNS` and the grid's);
+- ``sweep.parquet`` and ``sweep.csv``: one row per run (:data:`COLUMNS` and the grid's), rewritten as
+  runs finish (every TABLE_EVERY_S at most) and at the end;
 - ``summary.json``: the sweep's definition (scenario, grid, seeds, stop time), its status
   and the number of runs done, failed and found finished.
 
@@ -41,6 +42,7 @@ import os
 import re
 import sys
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -60,6 +62,9 @@ TABLE = ("sweep.parquet", "sweep.csv")
 # (empty for a run found finished from an earlier sweep).
 COLUMNS = ("status", "error", *QUANTITIES, "steps", "end_time", "iterations_per_step_mean", "wall_time_s",
            "worker")
+# The table is rewritten as runs finish, at most this often (and at the end): a sweep stopped
+# however abruptly keeps its rows up to a few seconds before (its runs' folders keep the rest).
+TABLE_EVERY_S = 5.0
 CONNECT_TIMEOUT_S = 10
 WORKERS_TIMEOUT_S = 30
 _NAME_LIMIT = 150
@@ -158,7 +163,7 @@ def _value_for(scenario, name: str, text: str):
     try:
         parameters, system_values = master.simulation.parameters_for_run(scenario, {name: text})
     except master.ScenarioError as err:
-        raise SweepError(f"--grid {name}: {err}") from None
+        raise SweepError(f"--grid {name}: {err.reason}") from None
     if name in system_values:
         return system_values[name]
     component, variable = scenario.split_name(name)
@@ -344,9 +349,10 @@ class Outcome:
         return [row for row in self.rows.values() if row["status"] != "ok"]
 
 
-def run_sweep(plan: Plan, out: Path, client, *, overwrite: bool = False, progress: bool = True,
+def run_sweep(plan: Plan, folder: OutputFolder, client, *, progress: bool = True,
               on_row: Callable[[dict], None] | None = None) -> Outcome:
-    """Run ``plan`` on ``client``'s cluster into ``out``; write the table, also when interrupted.
+    """Run ``plan`` on ``client``'s cluster into ``folder`` (:func:`sweep_folder`); write the
+    table, also when interrupted.
 
     Runs whose folder holds a complete summary from an earlier sweep with the same definition
     are not run again. ``on_row(row)`` is called as each run finishes. A KeyboardInterrupt
@@ -354,9 +360,6 @@ def run_sweep(plan: Plan, out: Path, client, *, overwrite: bool = False, progres
     """
     from distributed import as_completed
 
-    out = Path(out)
-    folder = _sweep_folder(plan, out, overwrite)
-    folder.summary.update(definition=plan.definition)
     outcome = Outcome(rows={})
     pending = []
     for run in plan.runs:
@@ -368,7 +371,7 @@ def run_sweep(plan: Plan, out: Path, client, *, overwrite: bool = False, progres
         else:
             pending.append((run, run_dir))
     _list_last(folder, RUNS_FOLDER)
-    _check_workers_see(client, [str(plan.scenario), str(out.resolve())])
+    _check_workers_see(client, [str(plan.scenario), str(folder.path.resolve())])
     _save_counts(folder, plan, outcome)
 
     from tqdm import tqdm
@@ -376,6 +379,7 @@ def run_sweep(plan: Plan, out: Path, client, *, overwrite: bool = False, progres
     bar = tqdm(total=len(plan.runs), initial=outcome.finished_earlier, unit="run", desc="sweep",
                disable=not progress, file=sys.stderr)
     futures = {}
+    table_due = -math.inf
     try:
         for run, run_dir in pending:
             future = client.submit(run_in_worker, str(plan.scenario), str(run_dir.resolve()), run.bindings,
@@ -394,6 +398,9 @@ def run_sweep(plan: Plan, out: Path, client, *, overwrite: bool = False, progres
             bar.update(1)
             if row["status"] != "ok":
                 bar.set_postfix(failed=len(outcome.failed))
+            if time.monotonic() >= table_due:
+                _save_progress(folder, plan, outcome)
+                table_due = time.monotonic() + TABLE_EVERY_S
             if on_row is not None:
                 on_row(row)
     except BaseException as err:
@@ -410,15 +417,18 @@ def run_sweep(plan: Plan, out: Path, client, *, overwrite: bool = False, progres
     return outcome
 
 
-def _sweep_folder(plan: Plan, out: Path, overwrite: bool) -> OutputFolder:
-    """The sweep's output folder: the earlier one taken over if it holds the same sweep."""
+def sweep_folder(plan: Plan, out: Path, overwrite: bool = False) -> OutputFolder:
+    """The sweep's output folder (the output-folder policy, :mod:`pantocat.outputs`): an earlier
+    one taken over if it holds the same sweep, refused if it holds another (unless ``overwrite``)."""
     earlier = earlier_summary(out)
     same = earlier is not None and earlier.get("command") == "sweep" and earlier.get("definition") == plan.definition
     if earlier is not None and earlier.get("command") == "sweep" and not same and not overwrite:
         differs = [key for key, value in plan.definition.items() if (earlier.get("definition") or {}).get(key) != value]
         raise SweepError(f"--out {out}: holds a different sweep (its {', '.join(differs) or 'definition'} "
                          "differ); choose another folder or pass --overwrite")
-    return OutputFolder(out, "sweep", overwrite=overwrite, resume=same)
+    folder = OutputFolder(out, "sweep", overwrite=overwrite, resume=same)
+    folder.update(definition=plan.definition)
+    return folder
 
 
 def _list_last(folder: OutputFolder, name: str) -> None:
@@ -446,9 +456,13 @@ def _save_counts(folder: OutputFolder, plan: Plan, outcome: Outcome) -> None:
                         "run_now": outcome.run_now, "failed": len(outcome.failed)})
 
 
-def _finish(folder: OutputFolder, plan: Plan, outcome: Outcome, status: str, reason: str | None) -> None:
+def _save_progress(folder: OutputFolder, plan: Plan, outcome: Outcome) -> None:
     write_table(plan, folder, outcome.rows)
     _save_counts(folder, plan, outcome)
+
+
+def _finish(folder: OutputFolder, plan: Plan, outcome: Outcome, status: str, reason: str | None) -> None:
+    _save_progress(folder, plan, outcome)
     folder.finish(status, reason)
 
 
@@ -495,11 +509,17 @@ def sweep_command(args: argparse.Namespace) -> int:
                       stop_time=args.stop_time)
     out = args.out if args.out is not None else Path("out") / f"{args.scenario.stem}_sweep"
     table = out / TABLE[1]
+    folder = sweep_folder(plan, out, args.overwrite)
     try:
         with dask_client(args.scheduler, args.workers) as client:
-            outcome = run_sweep(plan, out, client, overwrite=args.overwrite, progress=not args.no_progress)
+            outcome = run_sweep(plan, folder, client, progress=not args.no_progress)
+    except SweepError as err:  # the cluster cannot be reached or cannot run the sweep
+        folder.finish("failed", str(err))
+        raise
     except KeyboardInterrupt as interrupt:
         done = getattr(interrupt, "outcome", None)
+        if done is None:  # before the sweep started (the cluster starting)
+            folder.finish("interrupted", f"{interrupt or 'interrupted'} while starting the cluster")
         finished = f"; the {len(done.rows)} finished runs in {table}" if done is not None else ""
         print(f"pantocat: {interrupt or 'interrupted'}{finished} (the same command resumes)", file=sys.stderr)
         return exit_status(interrupt)
