@@ -27,6 +27,8 @@ Sections:
    real-time factor beside the EN 50318 co-simulation's of section 5, and the model's
    step against the co-simulation's cost per step (aim: at most a third of the
    catenary's; reported).
+8. ``pantocat sweep`` on a local Dask cluster (``benchmarks/sweep_throughput.py``): a worker's
+   memory over 100 short runs (hard target: flat) and the runs per minute with 1 and 2 workers.
 
 The machine is shared and noisy, so every time is a median over repeats, and
 the comparisons are ratios of times measured in the same process. Everything
@@ -58,6 +60,7 @@ from catenary_fmu import kernels  # noqa: E402
 from catenary_fmu.parameters import default_parameters as catenary_defaults  # noqa: E402
 from pantocat.standalone import simulate  # noqa: E402
 from pantograph_fmu.parameters import default_parameters as pantograph_defaults  # noqa: E402
+import sweep_throughput  # noqa: E402
 
 SPEED_KMH = 250.0
 REPEATS = 3
@@ -463,6 +466,8 @@ def main():
     print_multibody_model(multibody)
     print_multibody_scenario(measure_multibody_scenario(), cosim, multibody)
 
+    sweep_ok = sweep_throughput.report(sweep_throughput.measure(), section, table)
+
     rtf_ok = run["rtf"] <= RTF_TARGET
     peak_ok = peak_mib < PEAK_TARGET_MIB
     cosim_ok = cosim_ratio <= COSIM_TARGET_RATIO
@@ -475,9 +480,10 @@ def main():
           f"peak {peak_mib:.0f} MiB (target {PEAK_TARGET_MIB:.0f}: {'PASS' if peak_ok else 'FAIL'}); "
           f"co-simulation {cosim_ratio:.2f}x standalone (target {COSIM_TARGET_RATIO}x: "
           f"{'PASS' if cosim_ok else 'FAIL'})"
-          + ("" if comparisons_ok else "; comparison MISMATCH"))
+          + ("" if comparisons_ok else "; comparison MISMATCH")
+          + f"; sweep memory and runs: {'PASS' if sweep_ok else 'FAIL'}")
     print(f"(benchmark took {time.perf_counter() - started:.0f} s)")
-    return 0 if rtf_ok and peak_ok and cosim_ok and comparisons_ok else 1
+    return 0 if rtf_ok and peak_ok and cosim_ok and comparisons_ok and sweep_ok else 1
 
 
 if __name__ == "__main__":

@@ -40,6 +40,7 @@ import logging
 import math
 import os
 import re
+import signal
 import sys
 import threading
 import time
@@ -244,6 +245,12 @@ def _scenario_value(scenario, qualified: str):
 _ONE_RUN_AT_A_TIME = threading.Lock()
 
 
+def dask_setup(worker) -> None:
+    """Run by the local cluster's worker processes as they start (a Dask preload): Ctrl-C, which the
+    terminal sends to them too, is the command's to handle; the command then stops them."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_in_worker(scenario: str, run_dir: str, bindings: dict[str, str], stop_time: float | None) -> dict:
     """One run (in a Dask worker): ``{"summary": the run's summary, "error": None or why it failed,
     "worker": the worker's address}``. A failure is an answer, not an exception: it is the run's."""
@@ -309,6 +316,7 @@ def write_table(plan: Plan, folder: OutputFolder, rows: dict[str, dict]) -> None
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator:
     """A Dask client: of the cluster at ``scheduler``, else of a local cluster of ``workers``
     single-threaded worker processes (default one per core), closed afterwards."""
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -328,8 +336,11 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         return
     if workers is not None and workers < 1:
         raise SweepError(f"--workers {workers}: expected 1 or more")
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    # No statistical profiler in the workers: its call trees of every stack it samples grew a worker
+    # by 0.3 MiB a run, and sampling the running thread every 10 ms costs time.
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR, preload=[__name__])
     try:
         with Client(cluster) as client:
             yield client
@@ -520,7 +531,8 @@ def sweep_command(args: argparse.Namespace) -> int:
         done = getattr(interrupt, "outcome", None)
         if done is None:  # before the sweep started (the cluster starting)
             folder.finish("interrupted", f"{interrupt or 'interrupted'} while starting the cluster")
-        finished = f"; the {len(done.rows)} finished runs in {table}" if done is not None else ""
+        finished = (f"; {len(done.rows)} finished run{'' if len(done.rows) == 1 else 's'} in {table}"
+                    if done is not None else "")
         print(f"pantocat: {interrupt or 'interrupted'}{finished} (the same command resumes)", file=sys.stderr)
         return exit_status(interrupt)
     failed = outcome.failed
