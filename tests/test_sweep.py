@@ -88,10 +88,10 @@ def test_seeds_go_to_the_track_seed_unless_the_grid_gives_it(project_tree, capsy
 def test_a_grid_times_two_seeds_on_a_local_cluster_of_two_workers(project_tree, tmp_path):
     out = tmp_path / "sweep"
     scenario = project_tree / "scenarios" / "multibody_160kmh.ssd"
-    code = main(["sweep", str(scenario), "--grid", "PantographVehicle.run.speed_kmh=150,160",
-                 "--grid", "Catenary.contact_wire.tension_N=18000,20000", "--seeds", "2",
-                 "--stop-time", SHORT_S, "--workers", "2", "--out", str(out), "--no-progress"])
-    assert code == 0
+    argv = ["sweep", str(scenario), "--grid", "PantographVehicle.run.speed_kmh=150,160",
+            "--grid", "Catenary.contact_wire.tension_N=18000,20000", "--seeds", "2",
+            "--stop-time", SHORT_S, "--out", str(out), "--no-progress"]
+    assert main([*argv, "--workers", "2"]) == 0
     rows = table(out)
     assert len(rows) == 8 and (rows["status"] == "ok").all() and rows["error"].isna().all()
     assert sorted(zip(rows["PantographVehicle.run.speed_kmh"], rows["Catenary.contact_wire.tension_N"], rows["seed"])) \
@@ -114,6 +114,10 @@ def test_a_grid_times_two_seeds_on_a_local_cluster_of_two_workers(project_tree, 
     sweep_summary = summary(out)
     assert sweep_summary["complete"] and sweep_summary["runs"] == {"planned": 8, "finished_earlier": 0,
                                                                     "run_now": 8, "failed": 0}
+    assert main([*argv, "--workers", "0"]) == 2  # (refused before anything: the folder is left as it is)
+    assert main(argv) == 0  # the same sweep again: nothing left to run (and no cluster started for it)
+    assert summary(out)["runs"] == {"planned": 8, "finished_earlier": 8, "run_now": 0, "failed": 0}
+    pd.testing.assert_frame_equal(table(out).drop(columns="worker"), rows.drop(columns="worker"))
 
 
 def test_a_failing_run_is_a_row_the_others_go_on_and_the_same_sweep_resumes(project_tree, tmp_path, capsys):

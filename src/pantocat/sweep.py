@@ -312,6 +312,11 @@ def write_table(plan: Plan, folder: OutputFolder, rows: dict[str, dict]) -> None
 
 # --------------------------------------------------------------------------- the driver
 
+def check_workers(workers: int | None) -> None:
+    if workers is not None and workers < 1:
+        raise SweepError(f"--workers {workers}: expected 1 or more")
+
+
 @contextlib.contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator:
     """A Dask client: of the cluster at ``scheduler``, else of a local cluster of ``workers``
@@ -334,8 +339,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         finally:
             client.close()
         return
-    if workers is not None and workers < 1:
-        raise SweepError(f"--workers {workers}: expected 1 or more")
+    check_workers(workers)
     # No statistical profiler in the workers: its call trees of every stack it samples grew a worker
     # by 0.3 MiB a run, and sampling the running thread every 10 ms costs time.
     with dask.config.set({"distributed.worker.profile.enabled": False}):
@@ -360,17 +364,18 @@ class Outcome:
         return [row for row in self.rows.values() if row["status"] != "ok"]
 
 
-def run_sweep(plan: Plan, folder: OutputFolder, client, *, progress: bool = True,
+def run_sweep(plan: Plan, folder: OutputFolder, client=None, *, scheduler: str | None = None,
+              workers: int | None = None, progress: bool = True,
               on_row: Callable[[dict], None] | None = None) -> Outcome:
-    """Run ``plan`` on ``client``'s cluster into ``folder`` (:func:`sweep_folder`); write the
-    table, also when interrupted.
+    """Run ``plan`` into ``folder`` (:func:`sweep_folder`); write the table, also when interrupted.
 
-    Runs whose folder holds a complete summary from an earlier sweep with the same definition
-    are not run again. ``on_row(row)`` is called as each run finishes. A KeyboardInterrupt
-    cancels what is not finished and propagates (with ``outcome``) once the table is written.
+    ``client``: the Dask client to run on; without one, the cluster that :func:`dask_client`
+    opens for ``scheduler`` or ``workers``, only if a run is left to do: runs whose folder holds
+    a complete summary from an earlier sweep with the same definition are not run again.
+    ``on_row(row)`` is called as each run finishes. An exception (a KeyboardInterrupt, a
+    cluster that cannot be reached) propagates with the ``outcome`` so far once the table and
+    the summary are written.
     """
-    from distributed import as_completed
-
     outcome = Outcome(rows={})
     pending = []
     for run in plan.runs:
@@ -382,19 +387,42 @@ def run_sweep(plan: Plan, folder: OutputFolder, client, *, progress: bool = True
         else:
             pending.append((run, run_dir))
     _list_last(folder, RUNS_FOLDER)
-    _check_workers_see(client, [str(plan.scenario), str(folder.path.resolve())])
     _save_counts(folder, plan, outcome)
 
     from tqdm import tqdm
 
     bar = tqdm(total=len(plan.runs), initial=outcome.finished_earlier, unit="run", desc="sweep",
                disable=not progress, file=sys.stderr)
+    try:
+        with contextlib.ExitStack() as cluster:
+            if pending and client is None:
+                client = cluster.enter_context(dask_client(scheduler, workers))
+            if pending:
+                _run_pending(plan, folder, client, pending, outcome, bar, on_row)
+    except BaseException as err:
+        bar.close()
+        _finish(folder, plan, outcome, "interrupted" if isinstance(err, KeyboardInterrupt) else "failed",
+                f"{err or 'interrupted'}")
+        err.outcome = outcome
+        raise
+    bar.close()
+    failed = len(outcome.failed)
+    _finish(folder, plan, outcome, "complete" if not failed else "failed",
+            None if not failed else f"{failed} of {len(plan.runs)} runs failed")
+    return outcome
+
+
+def _run_pending(plan: Plan, folder: OutputFolder, client, pending: list, outcome: Outcome, bar, on_row) -> None:
+    """Submit the ``pending`` (run, folder) pairs and take their rows as they finish (see run_sweep)."""
+    from distributed import as_completed
+
+    _check_workers_see(client, [str(plan.scenario), str(folder.path.resolve())])
     futures = {}
     table_due = -math.inf
     try:
         for run, run_dir in pending:
             future = client.submit(run_in_worker, str(plan.scenario), str(run_dir.resolve()), run.bindings,
-                                   plan.stop_time, key=f"pantocat-run-{run.name}-{os.urandom(4).hex()}")
+                                   plan.stop_time, pure=False)
             futures[future] = run
         for future in as_completed(futures):
             run = futures.pop(future)
@@ -414,18 +442,9 @@ def run_sweep(plan: Plan, folder: OutputFolder, client, *, progress: bool = True
                 table_due = time.monotonic() + TABLE_EVERY_S
             if on_row is not None:
                 on_row(row)
-    except BaseException as err:
-        client.cancel(list(futures))
-        bar.close()
-        _finish(folder, plan, outcome, "interrupted" if isinstance(err, KeyboardInterrupt) else "failed",
-                f"{err or 'interrupted'}")
-        err.outcome = outcome
+    except BaseException:
+        client.cancel(list(futures))  # (a cluster of its own would go on with them)
         raise
-    bar.close()
-    failed = len(outcome.failed)
-    _finish(folder, plan, outcome, "complete" if not failed else "failed",
-            None if not failed else f"{failed} of {len(plan.runs)} runs failed")
-    return outcome
 
 
 def sweep_folder(plan: Plan, out: Path, overwrite: bool = False) -> OutputFolder:
@@ -516,24 +535,19 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise SweepError("nothing to sweep: give --grid NAME=V1,V2,... and/or --seeds N")
     if args.scheduler is not None and args.workers is not None:
         raise SweepError("--workers sizes the local cluster; a --scheduler's cluster has its own workers")
+    check_workers(args.workers)
     plan = plan_sweep(args.scenario, args.grid, args.seeds, seed_parameter=args.seed_parameter,
                       stop_time=args.stop_time)
     out = args.out if args.out is not None else Path("out") / f"{args.scenario.stem}_sweep"
     table = out / TABLE[1]
     folder = sweep_folder(plan, out, args.overwrite)
     try:
-        with dask_client(args.scheduler, args.workers) as client:
-            outcome = run_sweep(plan, folder, client, progress=not args.no_progress)
-    except SweepError as err:  # the cluster cannot be reached or cannot run the sweep
-        folder.finish("failed", str(err))
-        raise
+        outcome = run_sweep(plan, folder, scheduler=args.scheduler, workers=args.workers,
+                            progress=not args.no_progress)
     except KeyboardInterrupt as interrupt:
-        done = getattr(interrupt, "outcome", None)
-        if done is None:  # before the sweep started (the cluster starting)
-            folder.finish("interrupted", f"{interrupt or 'interrupted'} while starting the cluster")
-        finished = (f"; {len(done.rows)} finished run{'' if len(done.rows) == 1 else 's'} in {table}"
-                    if done is not None else "")
-        print(f"pantocat: {interrupt or 'interrupted'}{finished} (the same command resumes)", file=sys.stderr)
+        done = len(interrupt.outcome.rows)
+        print(f"pantocat: {interrupt or 'interrupted'}; {done} finished run{'' if done == 1 else 's'} in {table} "
+              "(the same command resumes)", file=sys.stderr)
         return exit_status(interrupt)
     failed = outcome.failed
     print(f"{len(plan.runs)} runs: {len(plan.runs) - len(failed)} ok, {len(failed)} failed "
