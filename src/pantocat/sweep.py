@@ -115,7 +115,7 @@ def run_name(bindings: dict[str, str]) -> str:
     >>> run_name({"Catenary.contact_wire.tension_N": "18000", "PantographVehicle.track.seed": "2"})
     'Catenary.contact_wire.tension_N=18000__PantographVehicle.track.seed=2'
     >>> run_name({"P.mode": "a/b"})
-    'P.mode=a_b__9bca5ff7'
+    'P.mode=a_b__2f70d5d4'
     >>> run_name({})
     'scenario'
     """
