@@ -50,6 +50,7 @@ from typing import Any, Callable, Iterator
 
 import master
 
+from .cosim import parameter_value, run_scenario
 from .en50318 import QUANTITIES
 from .outputs import OutputFolder, earlier_summary
 
@@ -214,7 +215,10 @@ def plan_sweep(scenario_path: Path, grid: list[str], seeds: int | None = None, *
                              "component; name the parameter that takes the seeds with --seed-parameter")
         if seed is not None and seeds is not None and any(name == seed for name, _ in axes):
             raise SweepError(f"--grid {seed}: the seeds are given by --seeds as well; give them one way")
-        scenario_seed = _scenario_value(scenario, seed) if seed is not None else None
+        scenario_seed = None
+        if seed is not None:
+            component, variable = scenario.split_name(seed)
+            scenario_seed = parameter_value(scenario, component, variable, {})
     plan = Plan(scenario=scenario_path, stop_time=stop_time, axes=axes, seed_parameter=seed,
                 seeds=list(range(1, seeds + 1)) if seed is not None and seeds is not None else None)
     choices = [list(zip(values, kinds)) for (_, values), kinds in zip(axes, typed)]
@@ -228,16 +232,6 @@ def plan_sweep(scenario_path: Path, grid: list[str], seeds: int | None = None, *
             values["seed"] = seed_value if plan.seeds is not None else values.get(seed, scenario_seed)
         plan.runs.append(Run(name=run_name(bindings), bindings=bindings, values=values))
     return plan
-
-
-def _scenario_value(scenario, qualified: str):
-    """What a run gives ``qualified`` without a binding of its own: the scenario's binding, else the start."""
-    parameters, _ = master.simulation.parameters_for_run(scenario, {})
-    component, variable = scenario.split_name(qualified)
-    if variable in parameters[component.name]:
-        return parameters[component.name][variable]
-    start = component.variables[variable].start
-    return master.parse_value(start, component.variables[variable].type, name=qualified)
 
 
 # --------------------------------------------------------------------------- in the worker
@@ -254,8 +248,6 @@ def dask_setup(worker) -> None:
 def run_in_worker(scenario: str, run_dir: str, bindings: dict[str, str], stop_time: float | None) -> dict:
     """One run (in a Dask worker): ``{"summary": the run's summary, "error": None or why it failed,
     "worker": the worker's address}``. A failure is an answer, not an exception: it is the run's."""
-    from .cosim import run_scenario
-
     with _ONE_RUN_AT_A_TIME:
         try:
             summary = run_scenario(Path(scenario), Path(run_dir), dict(bindings), stop_time=stop_time,
@@ -354,7 +346,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
 
 @dataclass
 class Outcome:
-    """What a sweep did: its rows (by run name, in the plan's order once finished) and the counts."""
+    """What a sweep did: its rows by run name (the table puts them in the plan's order) and the counts."""
     rows: dict[str, dict]
     finished_earlier: int = 0
     run_now: int = 0
