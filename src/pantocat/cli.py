@@ -5,7 +5,13 @@
     pantocat validate en50318 [--speed KMH ...] [--json FILE] [--out DIR] [--overwrite] [--set NAME=VALUE ...]
                  [--via fmu]
     pantocat catenary presag [--json FILE] [--set NAME=VALUE ...]
+    pantocat em table --out FILE.csv [--set NAME=VALUE ...]
     pantocat study sensitivity [--speed KMH ...] [--json FILE] [--markdown FILE] [--set NAME=VALUE ...]
+    pantocat study speeds SCENARIO --speeds KMH ... [--out DIR] [--speed-parameter COMPONENT.NAME] [--stop-time S]
+    pantocat study ablation SCENARIO [--speed KMH] [--seeds N] [--out DIR] [--stop-time S]
+    pantocat pantograph draw --out FILE.png | characteristic --out FILE.png [--csv FILE]
+                 | identify [--json FILE] [--out-dir DIR]   (each [--set NAME=VALUE ...])
+    pantocat report DIR [--html FILE]
     pantocat sweep SCENARIO --grid COMPONENT.PARAMETER=V1,V2,... [--seeds N] [--out DIR] [--scheduler ADDRESS]
                  (see :mod:`pantocat.sweep`)
 
@@ -34,7 +40,7 @@ from catenary_fmu.statics import ShapeFindingError
 from master import MasterError, ScenarioError
 from modelkit.parameters import parse_assignment
 
-from . import __version__, parameter_sets
+from . import __version__, pantograph_figures, parameter_sets
 from .cosim import run_scenario
 from .en50318 import analysed_section
 from .interrupts import exit_status, handling_signals, received
@@ -171,6 +177,29 @@ def run_catenary_presag(args) -> int:
     return EXIT_DONE
 
 
+def run_em_table(args) -> int:
+    """The electromagnetic force table (per A², over working height and lateral position) as CSV: what
+    ``make fmus`` puts into the Electromagnetics FMU (``--set``: names of em_fmu/parameters.toml)."""
+    from em_fmu.parameters import default_parameters
+    from em_fmu.table import build_table, write_table
+
+    if not args.out.parent.is_dir():
+        raise UsageError(f"--out {args.out}: the folder {args.out.parent} does not exist")
+    params = default_parameters()
+    for text in args.set:
+        name, value = parse_assignment(text)
+        params.override(name, value)
+    table = build_table(params)
+    try:
+        write_table(table, args.out, params)
+    except OSError as err:
+        raise UsageError(f"--out {args.out}: cannot write ({err.strerror})") from None
+    heights, lateral = table.working_heights_m, table.lateral_positions_m
+    print(f"{args.out}: {heights.size} working heights ({heights[0]:g}-{heights[-1]:g} m) x {lateral.size} lateral "
+          f"positions ({lateral[0]:g}-{lateral[-1]:g} m), parameter fingerprint {table.fingerprint}")
+    return EXIT_DONE
+
+
 def run_scenario_command(args) -> int:
     overrides = {}
     for text in args.set:
@@ -254,6 +283,59 @@ def run_study_sensitivity(args) -> int:
     return status
 
 
+def _assignments(texts) -> dict:
+    return dict(parse_assignment(text) for text in texts)
+
+
+def _check_stop_time(stop_time) -> None:
+    if stop_time is not None and not (math.isfinite(stop_time) and stop_time > 0):
+        raise UsageError(f"--stop-time must be a finite, positive number of seconds (got {stop_time})")
+
+
+def run_study_speeds(args) -> int:
+    from .speed_study import format_markdown, run_speed_study
+
+    _check_stop_time(args.stop_time)
+    out = args.out if args.out is not None else Path("out") / f"{args.scenario.stem}_speeds"
+    rows = run_speed_study(args.scenario, args.speeds, out, speed_parameter_name=args.speed_parameter,
+                           overrides=_assignments(args.set), stop_time=args.stop_time, overwrite=args.overwrite,
+                           progress=not args.no_progress)
+    print(format_markdown(rows))
+    print(f"results in {out}")
+    return EXIT_DONE if all(row["status"] == "complete" for row in rows) else EXIT_NOT_PASSED
+
+
+def run_study_ablation(args) -> int:
+    from .ablation import format_markdown, run_ablation
+
+    _check_stop_time(args.stop_time)
+    out = args.out if args.out is not None else Path("out") / f"{args.scenario.stem}_ablation"
+    rows, seeds = run_ablation(args.scenario, out, speed_kmh=args.speed, seeds=args.seeds,
+                               speed_parameter_name=args.speed_parameter, overrides=_assignments(args.set),
+                               stop_time=args.stop_time, overwrite=args.overwrite, progress=not args.no_progress)
+    print(format_markdown(rows, seeds))
+    print(f"results in {out}")
+    return EXIT_DONE if all(row["status"] in ("complete", "not applicable") for row in rows) else EXIT_NOT_PASSED
+
+
+def run_report(args) -> int:
+    from .report import write_report
+
+    path = write_report(args.folder, args.html)
+    print(f"report in {path}")
+    return EXIT_DONE
+
+
+def seed_count(text: str) -> int:
+    try:
+        count = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expects a number of seeds, got {text!r}") from None
+    if count < 1:
+        raise argparse.ArgumentTypeError(f"expects at least 1 seed (got {count})")
+    return count
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pantocat", description="Pantograph–catenary interaction simulator.")
     parser.add_argument("--version", action="version", version=f"pantocat {__version__}")
@@ -309,7 +391,18 @@ def build_parser() -> argparse.ArgumentParser:
     add_set(presag)
     presag.set_defaults(handler=run_catenary_presag)
 
-    study = commands.add_parser("study", help="parameter studies with the standalone model")
+    em = commands.add_parser("em", help="the electromagnetic force on the pantograph")
+    em_commands = em.add_subparsers(dest="em_command", required=True, metavar="COMMAND")
+    em_table = em_commands.add_parser("table", help="the force table per ampere squared (CSV) that the "
+                                                    "Electromagnetics FMU carries")
+    em_table.add_argument("--out", type=Path, required=True, metavar="FILE.csv", help="where to write the table")
+    em_table.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                          help="override a parameter of em_fmu/parameters.toml, e.g. head.strip_count=1 "
+                               "(repeatable)")
+    em_table.set_defaults(handler=run_em_table)
+
+    study = commands.add_parser("study", help="parameter studies (sensitivity: the standalone model; speeds, "
+                                              "ablation: co-simulated scenarios)")
     studies = study.add_subparsers(dest="study", required=True, metavar="STUDY")
     sensitivity = studies.add_parser("sensitivity", help="EN 50318 statistics with one open value or modelling "
                                                          "choice changed at a time (the README's table)")
@@ -319,6 +412,60 @@ def build_parser() -> argparse.ArgumentParser:
     add_set(sensitivity)
     sensitivity.add_argument("--no-progress", action="store_true", help="no progress messages")
     sensitivity.set_defaults(handler=run_study_sensitivity)
+
+    # the multibody pantograph (src/pantograph_fmu/multibody): the commands live in pantocat.pantograph_figures
+    pantograph = commands.add_parser("pantograph", help="the multibody pantograph: linkage, static characteristic, "
+                                                        "frequency response")
+    pantograph_commands = pantograph.add_subparsers(dest="pantograph_command", required=True, metavar="COMMAND")
+    draw = pantograph_commands.add_parser("draw", help="the kinematic chain to scale at three working heights")
+    draw.add_argument("--out", type=Path, required=True, metavar="FILE.png", help="the figure")
+    characteristic = pantograph_commands.add_parser(
+        "characteristic", help="static contact force against working height, raising and lowering")
+    characteristic.add_argument("--out", type=Path, required=True, metavar="FILE.png", help="the figure")
+    characteristic.add_argument("--csv", type=Path, metavar="FILE", help="write the sweep and the statics as CSV")
+    identify = pantograph_commands.add_parser(
+        "identify", help="head receptance and modes at the nominal height; equivalent lumped parameters")
+    identify.add_argument("--json", type=Path, metavar="FILE", help="write the results as JSON")
+    identify.add_argument("--out-dir", type=Path, metavar="DIR", help="write the figure here (created if missing)")
+    for sub, run in ((draw, pantograph_figures.run_draw), (characteristic, pantograph_figures.run_characteristic),
+                     (identify, pantograph_figures.run_identify)):
+        sub.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                         help="override a parameter of src/pantograph_fmu/multibody_parameters.toml, "
+                              "e.g. friction.enabled=false (repeatable)")
+        sub.set_defaults(handler=lambda args, run=run: run(args) or EXIT_DONE)
+
+    def add_scenario_study(sub, what: str):
+        sub.add_argument("scenario", type=Path, metavar="SCENARIO", help="the SSP scenario (.ssd)")
+        sub.add_argument("--out", type=Path, metavar="DIR", help=f"where to write {what} and every run's folder "
+                                                                  f"(default out/<scenario>_{sub.prog.split()[-1]})")
+        add_overwrite(sub)
+        sub.add_argument("--speed-parameter", metavar="COMPONENT.NAME",
+                         help="the parameter that sets the speed (default: run.speed_kmh of the component that has it)")
+        sub.add_argument("--set", action="append", default=[], metavar="COMPONENT.PARAMETER=VALUE",
+                         help="override an FMU parameter in every run (repeatable)")
+        sub.add_argument("--stop-time", type=float, metavar="S", help="simulated time each run stops at [s]")
+        sub.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+    speeds = studies.add_parser("speeds", help="a scenario at several speeds: one table of the contact-force "
+                                               "statistics, a plot of each against the speed")
+    add_scenario_study(speeds, "speeds.csv, speeds.md, speeds.png")
+    speeds.add_argument("--speeds", nargs="+", type=positive_speed, required=True, metavar="KMH",
+                        help="the running speeds in km/h, e.g. --speeds 120 160 200")
+    speeds.set_defaults(handler=run_study_speeds)
+
+    ablation = studies.add_parser("ablation", help="the full model, then each physical domain removed in turn "
+                                                   "(derived SSP scenarios), over several track seeds")
+    add_scenario_study(ablation, "the derived scenarios, ablation.csv, ablation.md, ablation.png")
+    ablation.add_argument("--speed", type=positive_speed, default=160.0, metavar="KMH",
+                          help="running speed in km/h (default 160)")
+    ablation.add_argument("--seeds", type=seed_count, default=3, metavar="N",
+                          help="track seeds 1..N per case (parameter track.seed; default 3)")
+    ablation.set_defaults(handler=run_study_ablation)
+
+    report = commands.add_parser("report", help="one self-contained HTML page for a run, a study or a sweep folder")
+    report.add_argument("folder", type=Path, metavar="DIR", help="the folder pantocat run, study or sweep wrote")
+    report.add_argument("--html", type=Path, metavar="FILE", help="where to write the page (default DIR/report.html)")
+    report.set_defaults(handler=run_report)
 
     sweep.add_command(commands)
     return parser

@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from modelkit.integrators import GeneralizedAlpha
+from pantograph_fmu.multibody.kernels import lu_factor, lu_solve
 from pantograph_fmu.multibody.model import GRAVITY_M_PER_S2
 
 CAR_BODY, BOGIES, WHEELSETS = 0, (3, 6), (9, 11, 13, 15)     # index of each body's first coordinate
@@ -117,10 +118,10 @@ class Vehicle:
 
     def contact_forces_N(self, q: np.ndarray, rail_heights_m: np.ndarray):
         """Wheel–rail forces P [N] (compression positive, 0 when lifted) and their stiffnesses dP/dδ [N/m]."""
-        compression = self.static_deflection_m + rail_heights_m - self.contact_rows @ q
-        pressed = np.maximum(compression, 0.0)
-        force = (pressed / self.hertz_G_m_per_N23) ** 1.5
-        return force, 1.5 * np.sqrt(pressed) / self.hertz_G_m_per_N23 ** 1.5
+        force, stiffness = np.empty(len(self.contact_rows)), np.empty(len(self.contact_rows))
+        _hertz_at(self.contact_rows, np.asarray(q, float), np.asarray(rail_heights_m, float),
+                  self.static_deflection_m, self.hertz_G_m_per_N23, force, stiffness)
+        return force, stiffness
 
     def base_motion(self, q: np.ndarray, v: np.ndarray):
         """Pose (x, z, θ) and velocity of the pantograph's base frame, in the pantograph's coordinates.
@@ -137,6 +138,25 @@ class Vehicle:
             return np.array([-sign * self.roof_height_m * x[pitch], self.roof_row @ x, sign * x[pitch]])
 
         return pose(q), pose(v)
+
+    def base_load_N(self, pantograph_load: np.ndarray) -> np.ndarray:
+        """The generalized load (17,) on the vehicle of a load (Fx, Fz, M, M_roll) on the base frame: force
+        and pitching moment (about the mounting point) in the pantograph's coordinates, rolling moment
+        about +x (lifting the left side). By virtual work through :meth:`base_motion` (linear in q: the
+        load times its Jacobian); the mounting point is on the car body's centre line.
+
+        >>> from pantograph_fmu.multibody.pantograph import default_parameters
+        >>> vehicle = Vehicle.from_parameters(default_parameters())
+        >>> load = vehicle.base_load_N(np.array([0.0, -100.0, 0.0, 5.0]))   # 100 N down, above the bogie
+        >>> [round(float(x), 6) for x in load[:3]]                          # heave, pitch (x = 9.5 m), roll
+        [-100.0, -950.0, 5.0]
+        """
+        sign = 1.0 if self.knee_leading else -1.0
+        fx, fz, moment, roll_moment = pantograph_load
+        load = fz * self.roof_row
+        load[CAR_BODY + 1] += sign * (moment - self.roof_height_m * fx)
+        load[CAR_BODY + 2] += roll_moment
+        return load
 
     def linear_stiffness_N_per_m(self) -> np.ndarray:
         """K with the contact springs linearised at the static wheel load: K + Bᵀ k_H B."""
@@ -203,39 +223,82 @@ def at_rest_on(vehicle: Vehicle, rail_heights_m: np.ndarray, time_s: float = 0.0
 
 
 def step(vehicle: Vehicle, scheme: GeneralizedAlpha, state: VehicleState, rail_heights_m: np.ndarray,
-         tolerance_m: float = 1e-13, max_iterations: int = 30) -> VehicleState:
-    """Advance by ``scheme.h`` with each wheel's rail height (8,) at the end of the step (Newton on the contacts)."""
-    m, c, k = vehicle.mass_kg, vehicle.damping_Ns_per_m, vehicle.stiffness_N_per_m
-    d_pred, v_pred = scheme.predict(state.q, state.v, state.a)
-    known = scheme.rhs(lambda x: m * x, lambda x: c @ x, lambda x: k @ x, state.q, state.v, state.a, d_pred,
-                       v_pred, np.zeros(COORDINATES), state.contact_load_N)
-    c_m, c_c, c_k = scheme.effective_coefficients()
-    k_eff = np.diag(c_m * m) + c_c * c + c_k * k
-    q, load, iterations = _contact_newton(k_eff, known, c_k, vehicle.contact_rows, d_pred,
-                                          np.asarray(rail_heights_m, float), vehicle.static_deflection_m,
-                                          vehicle.hertz_G_m_per_N23, vehicle.static_wheel_load_N, tolerance_m,
-                                          max_iterations)
+         external_load_N: np.ndarray | None = None, tolerance_m: float = 1e-13,
+         max_iterations: int = 30) -> VehicleState:
+    """Advance by ``scheme.h`` with each wheel's rail height (8,) at the end of the step (Newton on the
+    contacts), under a generalized ``external_load_N`` (17,) held over the step (default none)."""
+    external = np.zeros(COORDINATES) if external_load_N is None else np.asarray(external_load_N, float)
+    q, v, a, load, iterations = _step(vehicle.mass_kg, vehicle.damping_Ns_per_m, vehicle.stiffness_N_per_m,
+                                      vehicle.contact_rows, state.q, state.v, state.a, state.contact_load_N,
+                                      external, np.asarray(rail_heights_m, float), scheme.alpha_m, scheme.alpha_f,
+                                      scheme.beta, scheme.gamma, scheme.h, vehicle.static_deflection_m,
+                                      vehicle.hertz_G_m_per_N23, vehicle.static_wheel_load_N, tolerance_m,
+                                      max_iterations)
     if iterations < 0:
         raise RuntimeError(f"vehicle step at t = {state.time_s:.6f} s did not converge")
-    v, a = scheme.correct(q, d_pred, v_pred)
     return VehicleState(state.time_s + scheme.h, q, v, a, load)
 
 
 @njit(cache=True)
+def _step(m, c, k, rows, q0, v0, a0, contact_load0, external, rail_heights_m, alpha_m, alpha_f, beta, gamma, h,
+          static_deflection_m, hertz_G, static_load_N, tolerance_m, max_iterations):
+    """One step of ``modelkit.integrators.GeneralizedAlpha`` (its predict, rhs and correct, the same
+    formulas) with the contact Newton: q, v, a, the contact load and the iterations (−1: failed).
+    Compiled: in numpy the step's dozen small array operations cost ≈ 40 µs of call overhead."""
+    c_m, c_c, c_k = (1 - alpha_m) / (beta * h * h), (1 - alpha_f) * gamma / (beta * h), 1 - alpha_f
+    d_pred = q0 + h * v0 + (h * h * (0.5 - beta)) * a0
+    v_pred = v0 + (h * (1 - gamma)) * a0
+    known = (c_k * external + m * (c_m * d_pred - alpha_m * a0) + alpha_f * (contact_load0 + external)
+             - alpha_f * (k @ q0) + c @ (c_c * d_pred - c_k * v_pred - alpha_f * v0))
+    k_eff = c_c * c + c_k * k
+    for i in range(m.shape[0]):
+        k_eff[i, i] += c_m * m[i]
+    q, load, iterations = _contact_newton(k_eff, known, c_k, rows, d_pred, rail_heights_m, static_deflection_m,
+                                          hertz_G, static_load_N, tolerance_m, max_iterations)
+    a1 = (q - d_pred) / (beta * h * h)
+    return q, v_pred + (gamma * h) * a1, a1, load, iterations
+
+
+@njit(cache=True, boundscheck=False)
 def _contact_newton(k_eff, known, c_k, rows, q_start, rail_heights_m, static_deflection_m, hertz_G, static_load_N,
                     tolerance_m, max_iterations):
     """Newton on K_eff q = known + c_k Bᵀ (P(q) − P₀) (the contact law of ``Vehicle.contact_forces_N``):
-    q, the contact load Bᵀ (P − P₀) at q, and the iterations (−1: no convergence). Compiled: in numpy
-    the ≈ 3 iterations of a step cost ≈ 150 µs of call overhead."""
+    q, the contact load Bᵀ (P − P₀) at q, and the iterations (−1: no convergence). Compiled, in loops
+    (17 coordinates, 8 wheels: BLAS and LAPACK calls would cost more than their work)."""
+    n, wheels = q_start.shape[0], rows.shape[0]
     q = q_start.copy()
+    matrix = np.empty((n, n))
+    force, stiffness = np.empty(wheels), np.empty(wheels)
     for iteration in range(1, max_iterations + 1):
-        pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
-        force = (pressed / hertz_G) ** 1.5
-        stiffness = 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
-        load = rows.T @ (force - static_load_N)
-        dq = np.linalg.solve(k_eff + c_k * (rows.T * stiffness) @ rows, k_eff @ q - known - c_k * load)
-        q = q - dq
+        _hertz_at(rows, q, rail_heights_m, static_deflection_m, hertz_G, force, stiffness)
+        residual = k_eff @ q - known
+        for w in range(wheels):
+            excess = c_k * (force[w] - static_load_N)
+            for i in range(n):
+                residual[i] -= rows[w, i] * excess
+        matrix[:, :] = k_eff
+        for w in range(wheels):
+            for i in range(n):
+                if rows[w, i] != 0.0:
+                    ri = c_k * stiffness[w] * rows[w, i]
+                    for j in range(n):
+                        matrix[i, j] += ri * rows[w, j]
+        dq = lu_solve(matrix, lu_factor(matrix), residual)
+        q -= dq
         if np.abs(dq).max() <= tolerance_m:
-            pressed = np.maximum(static_deflection_m + rail_heights_m - rows @ q, 0.0)
-            return q, rows.T @ ((pressed / hertz_G) ** 1.5 - static_load_N), iteration
+            _hertz_at(rows, q, rail_heights_m, static_deflection_m, hertz_G, force, stiffness)
+            return q, rows.T @ (force - static_load_N), iteration
     return q, np.zeros_like(q), -1
+
+
+@njit(cache=True, boundscheck=False)
+def _hertz_at(rows, q, rail_heights_m, static_deflection_m, hertz_G, force, stiffness):
+    """The Hertz law P = (δ/G)^{3/2} and dP/dδ into ``force`` and ``stiffness`` (8,), compression
+    δ = δ₀ + z_rail − B q, 0 for a lifted wheel."""
+    for w in range(rows.shape[0]):
+        compression = static_deflection_m + rail_heights_m[w]
+        for i in range(q.shape[0]):
+            compression -= rows[w, i] * q[i]
+        pressed = max(compression, 0.0)
+        force[w] = (pressed / hertz_G) ** 1.5
+        stiffness[w] = 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
