@@ -93,12 +93,13 @@ def test_a_grid_times_two_seeds_on_a_local_cluster_of_two_workers(project_tree, 
             "--stop-time", SHORT_S, "--out", str(out), "--no-progress"]
     assert main([*argv, "--workers", "2"]) == 0
     rows = table(out)
-    assert len(rows) == 8 and (rows["status"] == "ok").all() and rows["error"].isna().all()
+    assert len(rows) == 8 and (rows["status"] == "not evaluated").all()  # 0.2 s does not reach the analysed spans
+    assert rows["reason"].str.contains("not the whole analysed section").all()
     assert sorted(zip(rows["PantographVehicle.run.speed_kmh"], rows["Catenary.contact_wire.tension_N"], rows["seed"])) \
         == [(v, t, s) for v in (150.0, 160.0) for t in (18000.0, 20000.0) for s in (1, 2)]
     assert rows["worker"].nunique() == 2
     assert (rows["end_time"] == float(SHORT_S)).all() and (rows["steps"] >= 200).all()
-    assert rows["mean_N"].isna().all()  # 0.2 s does not reach the analysed spans
+    assert rows["mean_N"].isna().all() and rows["contact_loss_count"].isna().all()
     by_run = {}
     for row in rows.itertuples(index=False):
         history = results(out, row.run)
@@ -129,8 +130,8 @@ def test_a_failing_run_is_a_row_the_others_go_on_and_the_same_sweep_resumes(proj
             "--workers", "1", "--out", str(out), "--no-progress"]
     assert main(argv) == 1
     rows = table(out).set_index("Catenary.contact_wire.tension_N")
-    assert list(rows["status"]) == ["failed", "ok"]
-    assert "'contact_wire.tension_N' must be positive (got -5.0)" in rows.loc[-5.0, "error"]
+    assert list(rows["status"]) == ["failed", "not evaluated"]
+    assert "'contact_wire.tension_N' must be positive (got -5.0)" in rows.loc[-5.0, "reason"]
     assert "failed: Catenary.contact_wire.tension_N=-5" in capsys.readouterr().err
     good = rows.loc[20000.0, "run"]
     alone = run_scenario(scenario, tmp_path / "alone", {"Catenary.contact_wire.tension_N": "20000"},
@@ -145,7 +146,7 @@ def test_a_failing_run_is_a_row_the_others_go_on_and_the_same_sweep_resumes(proj
     assert (again.st_ino, again.st_mtime_ns) == (finished.st_ino, finished.st_mtime_ns)
     assert summary(out)["runs"] == {"planned": 2, "finished_earlier": 1, "run_now": 1, "failed": 1}
     resumed = table(out).set_index("Catenary.contact_wire.tension_N")
-    assert list(resumed["status"]) == ["failed", "ok"] and pd.isna(resumed.loc[20000.0, "worker"])
+    assert list(resumed["status"]) == ["failed", "not evaluated"] and pd.isna(resumed.loc[20000.0, "worker"])
     assert resumed.loc[20000.0, "wall_time_s"] == rows.loc[20000.0, "wall_time_s"]
 
     other = ["sweep", str(scenario), "--grid", "Catenary.contact_wire.tension_N=20000", "--out", str(out)]
@@ -169,7 +170,7 @@ def test_an_interrupted_sweep_keeps_its_finished_rows_and_resumes(project_tree, 
     assert process.returncode == 130, err
     assert "interrupted by SIGINT" in err and "(the same command resumes)" in err
     kept = table(out)
-    assert 1 <= len(kept) < 8 and (kept["status"] == "ok").all()
+    assert 1 <= len(kept) < 8 and (kept["status"] == "not evaluated").all()
     assert summary(out)["status"] == "interrupted"
     done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
@@ -233,7 +234,7 @@ def test_the_same_sweep_on_a_cluster_given_by_its_scheduler_extracts_each_fmu_on
         assert code == 0
         rows = table(out)
         assert list(rows["Pantograph.run.speed_kmh"]) == [240.0, 250.0, 260.0]
-        assert (rows["status"] == "ok").all() and (rows["worker"] == worker).all()
+        assert (rows["status"] == "not evaluated").all() and (rows["worker"] == worker).all()
         # three runs in the worker, each FMU extracted by the first only
         assert sorted(client.run(lambda: __import__("master.fmi2").fmi2.counted_extractions)[worker]) \
             == ["Catenary.fmu", "Pantograph.fmu"]

@@ -29,6 +29,7 @@ import master
 from .en50318 import FURTHER_QUANTITIES, QUANTITIES
 from .outputs import SUMMARY
 from .study_runs import STATISTICS
+from .sweep import COLUMNS as SWEEP_COLUMNS
 from .validation import LABELS
 
 SWEEP_TABLE = "sweep.csv"
@@ -265,7 +266,8 @@ def _spread_figure(runs: list[dict]):
 
 
 # -- a sweep ---------------------------------------------------------------------------------------
-_SWEEP_BOOKKEEPING = {"seed", "status", "reason", "error", "wall_time_s", "folder", "run", "command", "scenario"}
+_SWEEP_BOOKKEEPING = {"seed", "status", "reason", "error", "wall_time_s", "folder", "run", "command", "scenario",
+                      *(column for column in SWEEP_COLUMNS if column not in STATISTICS)}
 
 
 def sweep_sections(folder: Path, summary: dict | None) -> list[str]:

@@ -51,18 +51,19 @@ from typing import Any, Callable, Iterator
 import master
 
 from .cosim import parameter_value, run_scenario
-from .en50318 import QUANTITIES
 from .outputs import OutputFolder, earlier_summary
+from .study_runs import STATISTICS
 
 SEED_PARAMETER = "track.seed"
 RUNS_FOLDER = "runs"
 TABLE = ("sweep.parquet", "sweep.csv")
 # The table's columns after the run's name, the grid's columns and the seed (where the scenario has one):
-# ``status`` ok / failed, ``error`` the failed run's reason, the EN 50318 statistics (empty for a run
-# that did not cover the analysed section: its summary.json says why), the master's counts, its wall
+# ``status`` as the studies give it (:mod:`pantocat.study_runs`: complete, not evaluated: the run did
+# not cover the analysed section, failed), ``reason`` why not complete (the error of a failed run), the
+# EN 50318 statistics and further statistics (empty unless complete), the master's counts, its wall
 # time (loading, initializing, stepping: summary.json's wall_time_s) and the Dask worker that ran it
 # (empty for a run found finished from an earlier sweep).
-COLUMNS = ("status", "error", *QUANTITIES, "steps", "end_time", "iterations_per_step_mean", "wall_time_s",
+COLUMNS = ("status", "reason", *STATISTICS, "steps", "end_time", "iterations_per_step_mean", "wall_time_s",
            "worker")
 # The table is rewritten as runs finish, at most this often (and at the end): a sweep stopped
 # however abruptly keeps its rows up to a few seconds before (its runs' folders keep the rest).
@@ -279,11 +280,15 @@ def row_of(plan: Plan, run: Run, summary: dict | None, error: str | None, worker
     """The table's row of ``run`` from its summary (None: it failed before writing one)."""
     summary = summary or {}
     row = {"run": run.name, **run.values}
-    complete = summary.get("complete") is True and error is None
-    statistics = (summary.get("en50318") or {}).get("statistics") or {}
-    row.update(status="ok" if complete else "failed",
-               error=None if complete else (error or summary.get("reason") or "failed"),
-               **{name: statistics.get(name, math.nan) for name in QUANTITIES},
+    evaluation = summary.get("en50318") or {}
+    statistics = {**(evaluation.get("statistics") or {}), **(evaluation.get("further_statistics") or {})}
+    if summary.get("complete") is not True or error is not None:
+        status, reason = "failed", error or summary.get("reason") or "failed"
+    elif "statistics" not in evaluation:
+        status, reason = "not evaluated", evaluation.get("why", "not a pantograph–catenary scenario")
+    else:
+        status, reason = "complete", None
+    row.update(status=status, reason=reason, **{name: statistics.get(name, math.nan) for name in STATISTICS},
                steps=summary.get("steps", 0), end_time=summary.get("end_time", math.nan),
                iterations_per_step_mean=(summary.get("iterations_per_step") or {}).get("mean", math.nan),
                wall_time_s=summary.get("wall_time_s", math.nan), worker=worker)
@@ -295,7 +300,7 @@ def write_table(plan: Plan, folder: OutputFolder, rows: dict[str, dict]) -> None
     import pandas as pd
 
     table = pd.DataFrame([rows[run.name] for run in plan.runs if run.name in rows], columns=plan.columns)
-    for column in ("error", "worker"):
+    for column in ("reason", "worker"):
         table[column] = table[column].astype("string")
     parquet, csv = TABLE
     folder.write(parquet, lambda path: table.to_parquet(path, index=False))
@@ -353,7 +358,7 @@ class Outcome:
 
     @property
     def failed(self) -> list[dict]:
-        return [row for row in self.rows.values() if row["status"] != "ok"]
+        return [row for row in self.rows.values() if row["status"] == "failed"]
 
 
 def run_sweep(plan: Plan, folder: OutputFolder, client=None, *, scheduler: str | None = None,
@@ -427,7 +432,7 @@ def _run_pending(plan: Plan, folder: OutputFolder, client, pending: list, outcom
             outcome.rows[run.name] = row
             outcome.run_now += 1
             bar.update(1)
-            if row["status"] != "ok":
+            if row["status"] == "failed":
                 bar.set_postfix(failed=len(outcome.failed))
             if time.monotonic() >= table_due:
                 _save_progress(folder, plan, outcome)
@@ -542,9 +547,11 @@ def sweep_command(args: argparse.Namespace) -> int:
               "(the same command resumes)", file=sys.stderr)
         return exit_status(interrupt)
     failed = outcome.failed
-    print(f"{len(plan.runs)} runs: {len(plan.runs) - len(failed)} ok, {len(failed)} failed "
-          f"({outcome.run_now} run now, {outcome.finished_earlier} finished earlier); table in {table} "
-          f"and {out / TABLE[0]}")
+    statuses = [row["status"] for row in outcome.rows.values()]
+    counts = ", ".join(f"{statuses.count(status)} {status}" for status in ("complete", "not evaluated", "failed")
+                       if status in statuses)
+    print(f"{len(plan.runs)} runs: {counts} ({outcome.run_now} run now, {outcome.finished_earlier} finished "
+          f"earlier); table in {table} and {out / TABLE[0]}")
     for row in failed:
-        print(f"  failed: {row['run']}: {row['error']}", file=sys.stderr)
+        print(f"  failed: {row['run']}: {row['reason']}", file=sys.stderr)
     return EXIT_NOT_PASSED if failed else EXIT_DONE
