@@ -115,6 +115,8 @@ def test_a_grid_times_two_seeds_on_a_local_cluster_of_two_workers(project_tree, 
     sweep_summary = summary(out)
     assert sweep_summary["complete"] and sweep_summary["runs"] == {"planned": 8, "finished_earlier": 0,
                                                                     "run_now": 8, "failed": 0}
+    assert main(["report", str(out)]) == 0  # pantocat report reads the sweep's table
+    assert "8 run(s)" in (out / "report.html").read_text(encoding="utf-8")
     assert main([*argv, "--workers", "0"]) == 2  # (refused before anything: the folder is left as it is)
     assert main(argv) == 0  # the same sweep again: nothing left to run (and no cluster started for it)
     assert summary(out)["runs"] == {"planned": 8, "finished_earlier": 8, "run_now": 0, "failed": 0}
