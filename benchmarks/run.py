@@ -34,11 +34,15 @@ Sections:
    real-time factor beside the EN 50318 co-simulation's of section 5, and the model's
    step against the co-simulation's cost per step (aim: at most a third of the
    catenary's; reported).
-
 8. Scale: the catenary of 10, 20, 40 and 80 spans at 300 km/h, a few hundred
    standalone steps each: cost per step, per 1000 unknowns and solves per step
    (aim: linear in the unknowns), and the peak memory of the 80-span line (model
    build and those steps, in a child process). Hard target: below 1024 MiB.
+9. ``scenarios/multidomain_160kmh.ssd`` (four FMUs, iterated, 600 m at 160 km/h): wall time,
+   real-time factor (target <= 0.5, reported), iterations per step, and the time in each FMU's
+   FMI calls and in the master (the rest).
+10. ``pantocat sweep`` on a local Dask cluster (``benchmarks/sweep_throughput.py``): a worker's
+   memory over 100 short runs (hard target: flat) and the runs per minute with 1 and 2 workers.
 
 The machine is shared and noisy, so every time is a median over repeats, and
 the comparisons are ratios of times measured in the same process. Everything
@@ -70,6 +74,7 @@ from catenary_fmu import kernels  # noqa: E402
 from catenary_fmu.parameters import default_parameters as catenary_defaults  # noqa: E402
 from pantocat.standalone import simulate  # noqa: E402
 from pantograph_fmu.parameters import default_parameters as pantograph_defaults  # noqa: E402
+import sweep_throughput  # noqa: E402
 
 SPEED_KMH = 250.0
 REPEATS = 3
@@ -732,6 +737,8 @@ def main():
 
     multidomain_rtf = print_multidomain_scenario(measure_multidomain_scenario())
 
+    sweep_ok = sweep_throughput.report(sweep_throughput.measure(), section, table)
+
     rtf_ok = run["rtf"] <= RTF_TARGET
     peak_ok = peak_mib < PEAK_TARGET_MIB and scale_peak_mib < SCALE_PEAK_TARGET_MIB
     cosim_ok = cosim_ratio <= COSIM_TARGET_RATIO
@@ -747,9 +754,10 @@ def main():
           f"co-simulation {cosim_ratio:.2f}x standalone (target {COSIM_TARGET_RATIO}x: "
           f"{'PASS' if cosim_ok else 'FAIL'}); multi-domain RTF {multidomain_rtf:.2f} (target "
           f"{MULTIDOMAIN_RTF_TARGET}: {'PASS' if multidomain_rtf <= MULTIDOMAIN_RTF_TARGET else 'FAIL'})"
-          + ("" if comparisons_ok else "; comparison MISMATCH"))
+          + ("" if comparisons_ok else "; comparison MISMATCH")
+          + f"; sweep memory and runs: {'PASS' if sweep_ok else 'FAIL'}")
     print(f"(benchmark took {time.perf_counter() - started:.0f} s)")
-    return 0 if rtf_ok and peak_ok and cosim_ok and comparisons_ok else 1
+    return 0 if rtf_ok and peak_ok and cosim_ok and comparisons_ok and sweep_ok else 1
 
 
 if __name__ == "__main__":

@@ -13,6 +13,8 @@
                  | identify [--json FILE] [--out-dir DIR]   (each [--set NAME=VALUE ...])
     pantocat report DIR [--html FILE]
     pantocat aero table --out FILE.csv | calibrate | sensitivity [--set aero.NAME=VALUE|multibody.NAME=VALUE ...]
+    pantocat sweep SCENARIO --grid COMPONENT.PARAMETER=V1,V2,... [--seeds N] [--out DIR] [--scheduler ADDRESS]
+                 (see :mod:`pantocat.sweep`)
 
 ``--set`` names carry the model as a prefix: ``catenary.contact_wire.tension_N=18000``,
 ``pantograph.uplift.static_force_N=110``. Output folders (``--out``) follow
@@ -46,6 +48,7 @@ from .interrupts import exit_status, handling_signals, received
 from .parameter_sets import parameters_with_overrides
 from .outputs import OutputFolder
 from .studies import SENSITIVITY, format_markdown, run_variation
+from . import sweep
 from .validation import CASE, format_table, validate_en50318
 
 DEFAULT_SPEEDS_KMH = (250.0, 300.0)
@@ -466,6 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.set_defaults(handler=run_report)
 
     aero.add_command(commands, add_set)
+    sweep.add_command(commands)
     return parser
 
 
