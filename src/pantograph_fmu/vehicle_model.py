@@ -202,7 +202,8 @@ class PantographVehicleModel:
         found = self._range.get(key)
         if found is None:
             low, high, dw = self.p["working_range.lowest_m"], self.p["working_range.highest_m"], 1e-3
-            forces, _ = static_characteristic(self.pantograph, [low, low + dw, high - dw, high], u)
+            forces, _ = static_characteristic(self.pantograph, [low, low + dw, high - dw, high], u,
+                                              friction_widths=False)
             found = ((float(forces[3]), float(forces[0])),
                      (float(forces[2] - forces[3]) / dw, float(forces[0] - forces[1]) / dw))
             if len(self._range) > 16:   # an initialization loop may try a few loads; keep memory bounded

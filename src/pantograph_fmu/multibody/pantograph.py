@@ -301,12 +301,14 @@ def joint_rates_per_m(p: ParameterSet, working_height_m: float) -> np.ndarray:
     return d_angles / d_height
 
 
-def static_characteristic(pantograph: Pantograph, heights_m, inputs: np.ndarray | None = None
-                          ) -> tuple[np.ndarray, np.ndarray]:
+def static_characteristic(pantograph: Pantograph, heights_m, inputs: np.ndarray | None = None,
+                          friction_widths: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Frictionless static contact force [N] at each working height, and the friction half-width [N].
 
     ``inputs``: the pantograph's input vector (external loads; its contact force is ignored, the
     wire's multiplier takes its place); default the drive alone, ``pantograph.inputs(0.0)``.
+    ``friction_widths`` false: the half-widths are not computed (zeros; they cost a root search of the
+    linkage per height).
 
     The force is the multiplier of a rigid wire holding the contact strip (static
     equilibrium, solved from height to height). By virtual work, joint friction
@@ -328,5 +330,6 @@ def static_characteristic(pantograph: Pantograph, heights_m, inputs: np.ndarray 
         forces.append(lam[-1])
         reaction = np.hypot(lam[0:2 * len(JOINTS):2], lam[1:2 * len(JOINTS):2])
         limit = held.rev_friction_Nm + held.rev_friction_m * reaction
-        half_widths.append(float(limit @ np.abs(joint_rates_per_m(p, height))) if pantograph.friction else 0.0)
+        half_widths.append(float(limit @ np.abs(joint_rates_per_m(p, height)))
+                           if pantograph.friction and friction_widths else 0.0)
     return np.array(forces), np.array(half_widths)
