@@ -52,7 +52,8 @@ from modelkit.model import StepMayShrink, StepSizeCache
 
 from .head_roll import ANGLE, RATE, HeadRoll
 from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
-from .multibody.model import ground_load, spring_tensions
+from .multibody import kernels as multibody_kernels
+from .multibody.model import ground_load
 from .multibody.pantograph import ELECTROMAGNETIC_INPUTS, LOADED_BODIES, Pantograph, build, static_characteristic
 from .track import TabulatedTrack, TrackProfile
 from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on, step as vehicle_step
@@ -152,6 +153,9 @@ class PantographVehicleModel:
         self.from_outside = np.array([name != "drive_torque_Nm" for name in s.input_names])
         suspension = [i for i, name in enumerate(s.spring_names) if name.startswith("suspension_")]
         self.suspension = np.array(suspension, np.int64)
+        # the compiled tension call's arguments after (q, v) (outputs: one call per step)
+        self._suspension_arguments = (np.zeros(3), np.zeros(3), self.suspension, s.spring_a, s.spring_b, s.spring_sa,
+                                      s.spring_sb, s.spring_k, s.spring_c, s.spring_free_m)
         self.nominal_height_m = p["drive.nominal_working_height_m"]
         self._last_vehicle_step = None   # (state stepped from, h, result): a fixed-point iteration repeats it
         self._last_base_motion = None
@@ -312,7 +316,7 @@ class PantographVehicleModel:
 
     def _suspension_force_N(self, q: np.ndarray, v: np.ndarray) -> float:
         """The head suspension's total compression force (both spring-dampers: the planar chain's)."""
-        return -float(spring_tensions(self.pantograph.system, q, v, self.suspension).sum())
+        return -float(multibody_kernels.spring_tensions(q, v, *self._suspension_arguments).sum())
 
     def _contact_point(self, q: np.ndarray, v: np.ndarray | None = None):
         """Position (x, z) of the contact strip and its vertical velocity."""

@@ -151,10 +151,6 @@ class Stepper:
             force_body=s.force_body, force_s=s.force_s, force_dir=s.force_dir, torque_a=s.torque_a,
             torque_b=s.torque_b, friction_joints=joints, friction_Nm=s.rev_friction_Nm[joints],
             friction_m=s.rev_friction_m[joints]))
-        n, nc = s.coordinate_count, s.constraint_count
-        # the slices of the kernel's one result array: q, v, q̈, a, λ, τ
-        self._result_slices = (slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n), slice(3 * n, 4 * n),
-                               slice(4 * n, 4 * n + nc), slice(4 * n + nc, 4 * n + nc + s.friction_count))
         self._zero_pose = np.zeros(3)
         self._no_targets = np.zeros(0)
 
@@ -243,7 +239,7 @@ class Stepper:
             raise ValueError(f"expected {len(s.driver_names)} driver targets, got {len(targets)}")
         if not h > 0:
             raise ValueError(f"the step must be positive (got {h} s)")
-        result, iterations = kernels.generalized_alpha_step(
+        q, v, acc, alg, lam, torque, iterations = kernels.generalized_alpha_step(
             state.q, state.v, state.acceleration, state.algorithmic_acceleration, state.multipliers_N,
             state.friction_torque_Nm, h, p.alpha_m, p.alpha_f, p.beta, p.gamma, inputs, targets,
             self._zero_pose if base_pose is None else np.asarray(base_pose, float),
@@ -252,7 +248,6 @@ class Stepper:
         if iterations < 0:
             raise ConvergenceError(f"step at t = {state.time_s:.6f} s did not converge in "
                                    f"{self.max_iterations} iterations")
-        q, v, acc, alg, lam, torque = (result[part] for part in self._result_slices)
         return State(state.time_s + h, q, v, acc, alg, lam, torque)
 
 

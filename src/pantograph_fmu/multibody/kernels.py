@@ -266,7 +266,7 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
     ``lam0`` are the reactions [N], ``tau0`` the friction torques of all revolute joints [N·m];
     ``ground``, ``ground_v`` the base's pose and velocity at the end of the step; ``real``,
     ``integer``, ``counts`` the system (``pack_system``). Returns (q, v, q̈, a, λ, τ of all revolute
-    joints) one after the other in one array, and the iterations (< 0 if it failed).
+    joints, iterations); iterations < 0 if it failed.
     """
     n, n_rev, n_pri, n_drv, n_spring, n_torsion, n_force, n_torque, n_friction = (
         counts[0], counts[1], counts[2], counts[3], counts[4], counts[5], counts[6], counts[7], counts[8])
@@ -446,18 +446,13 @@ def _generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau_all0, h, alpha_m, alph
         if change > 0.25 * previous:       # slow: rebuild the matrix at the next iterate
             have_factor = False
         previous = change
-    out = np.zeros(4 * n + m + rev_a.shape[0])
-    for i in range(n):
-        a1_i = (q1[i] - q_pred[i]) / (beta * h * h)
-        out[i] = q1[i]
-        out[n + i] = v_pred[i] + (gamma * h) * a1_i
-        out[2 * n + i] = (1 - alpha_m) / (1 - alpha_f) * a1_i + acc_known[i]
-        out[3 * n + i] = a1_i
-    for c in range(m):
-        out[4 * n + c] = lam[c] * beta_p
+    a1 = (q1 - q_pred) / (beta * h * h)
+    v1 = v_pred + (gamma * h) * a1
+    acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
+    tau_all = np.zeros(rev_a.shape[0])
     for k in range(nr):
-        out[4 * n + m + friction_joints[k]] = tau[k] * beta_p
-    return out, iterations
+        tau_all[friction_joints[k]] = tau[k] * beta_p
+    return q1, v1, acc1, a1, lam * beta_p, tau_all, iterations
 
 
 @njit(cache=True, boundscheck=False)
