@@ -23,8 +23,9 @@ Sections:
    friction, vehicle with the pantograph's reaction, irregular track, the head's roll under a
    moving stagger): the cost of one 1 ms step and of its parts (pantograph, vehicle, the
    tabulated track against the harmonic sum it replaces, head roll and base load, outputs),
-   and of a step repeated from the same state (what a fixed-point iteration does).
-   Aim: <= 50 us per step (reported, not enforced).
+   and of a step repeated from the same state (what a fixed-point iteration does), and the
+   step against section 1's cost per step (the catenary's, with the EN 50318 pantograph).
+   Aims: <= 50 us per step, at most a third of the catenary's step (reported, not enforced).
 7. ``scenarios/multibody_160kmh.ssd`` (600 m at 160 km/h through the master): its
    real-time factor beside the EN 50318 co-simulation's of section 5, and the model's
    step against the co-simulation's cost per step (aim: at most a third of the
@@ -358,6 +359,7 @@ def print_cosim(cosim):
 # -- 6. the pantograph–vehicle model alone ------------------------------------------------------
 
 MULTIBODY_AIM_US = 50.0
+MULTIBODY_CATENARY_SHARE_AIM = 1 / 3   # the multibody FMU must not dominate a co-simulation (issue 11)
 MULTIBODY_STEPS = 2000
 MULTIBODY_SCENARIO = os.path.join(os.path.dirname(SCENARIO), "multibody_160kmh.ssd")
 
@@ -411,12 +413,16 @@ def measure_multibody_model():
     }
 
 
-def print_multibody_model(m):
+def print_multibody_model(m, run):
     section(f"6. Pantograph-vehicle model alone, everything on, 1 ms steps (median of {BATCHES} runs of "
             f"{MULTIBODY_STEPS} steps)")
     us = {k: v * 1e6 for k, v in m.items()}
+    share = us["step_s"] / run["us_per_step"]
     table([("one step with outputs", f"{us['step_s']:8.1f} us   aim <= {MULTIBODY_AIM_US:g} us: "
                                      f"{'reached' if us['step_s'] <= MULTIBODY_AIM_US else 'not reached'}"),
+           ("  against the catenary's step", f"{share:8.2f}     (section 1's cost per step, "
+                                             f"{run['us_per_step']:.0f} us; aim <= {MULTIBODY_CATENARY_SHARE_AIM:.2f}: "
+                                             f"{'reached' if share <= MULTIBODY_CATENARY_SHARE_AIM else 'not reached'})"),
            ("  pantograph (multibody, friction)", f"{us['pantograph_s']:8.1f} us"),
            ("  vehicle (HHT, Newton on the contacts)", f"{us['vehicle_s']:8.1f} us"),
            ("  track heights at the wheelsets", f"{us['track_s']:8.1f} us   (tabulated; the harmonic sum it "
@@ -472,7 +478,7 @@ def main():
     cosim_ratio = print_cosim(cosim)
 
     multibody = measure_multibody_model()
-    print_multibody_model(multibody)
+    print_multibody_model(multibody, run)
     print_multibody_scenario(measure_multibody_scenario(), cosim, multibody)
 
     rtf_ok = run["rtf"] <= RTF_TARGET

@@ -53,7 +53,6 @@ from modelkit.model import StepMayShrink, StepSizeCache
 from .head_roll import ANGLE, RATE, HeadRoll
 from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
 from .multibody import kernels as multibody_kernels
-from .multibody.model import ground_load
 from .multibody.pantograph import ELECTROMAGNETIC_INPUTS, LOADED_BODIES, Pantograph, build, static_characteristic
 from .track import TabulatedTrack, TrackProfile
 from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on, step as vehicle_step
@@ -210,9 +209,12 @@ class PantographVehicleModel:
         return u, lateral_m, moment_Nm
 
     def _base_load(self, pantograph: State, u: np.ndarray, pose: np.ndarray, head_roll: np.ndarray) -> np.ndarray:
-        """The pantograph's load on its base (Fx, Fz, M about the mounting point, M_roll)."""
-        fx, fz, moment = ground_load(self.pantograph.system, pantograph.q, pantograph.acceleration, u,
-                                     self.from_outside, pose[:2])
+        """The pantograph's load on its base (Fx, Fz, M about the mounting point, M_roll)
+        (``multibody.model.ground_load``, its kernel called directly: once per step)."""
+        s = self.pantograph.system
+        fx, fz, moment = multibody_kernels.ground_load(pantograph.q, pantograph.acceleration, s.mass_diagonal,
+                                                       s.gravity_force, u, self.from_outside, s.force_body,
+                                                       s.force_s, s.force_dir, s.torque_a, s.torque_b, pose[:2])
         roll = self.roll
         return np.array([fx, fz, moment, roll.stiffness_Nm_per_rad * head_roll[ANGLE]
                          + roll.damping_Nms_per_rad * head_roll[RATE]])

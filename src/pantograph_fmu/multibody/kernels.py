@@ -111,6 +111,7 @@ def force_terms(q, v, ground, ground_v, inputs, gravity, spring_a, spring_b, spr
     ct = np.zeros((size, size))
     g = np.zeros((2, 6))
     cols = np.zeros(6, np.int64)
+    along = np.empty(6)
     for k in range(spring_a.shape[0]):
         a, b = spring_a[k], spring_b[k]
         xa, za, ta = _pose(q, nb, a, ground)
@@ -131,7 +132,6 @@ def force_terms(q, v, ground, ground_v, inputs, gravity, spring_a, spring_b, spr
         for i in range(3):
             cols[i] = 3 * a + i if a < nb else -1
             cols[3 + i] = 3 * b + i if b < nb else -1
-        along = np.empty(6)
         for i in range(6):
             along[i] = ex * g[0, i] + ez * g[1, i]
         for i in range(6):
@@ -366,11 +366,13 @@ def _generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau_all0, h, alpha_m, alph
     previous = np.inf
     change = np.inf
     iterations = -1
+    a1, v1, acc1, trial = np.empty(n), np.empty(n), np.empty(n), np.empty(nr)
     for iteration in range(max_iterations + 1):
         # residual at the current iterate
-        a1 = (q1 - q_pred) / (beta * h * h)
-        v1 = v_pred + (gamma * h) * a1
-        acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
+        for i in range(n):      # in place (the formulas after the loop, element by element)
+            a1[i] = (q1[i] - q_pred[i]) / (beta * h * h)
+            v1[i] = v_pred[i] + (gamma * h) * a1[i]
+            acc1[i] = (1 - alpha_m) / (1 - alpha_f) * a1[i] + acc_known[i]
         phi, jac, hdiag = constraint_terms(q1, ground, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa,
                                            pri_sb, pri_normal, pri_angle, drv_body, drv_s, drv_dir)
         f, _, _ = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k,
@@ -382,7 +384,6 @@ def _generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau_all0, h, alpha_m, alph
             r[n + c] = phi[c]
             for i in range(n):
                 r[i] += jac[c, i] * lam[c]
-        trial = np.empty(nr)
         for k in range(nr):
             # relative angular velocity; a joint on the ground turns against the base's rate
             omega = 0.0
