@@ -184,7 +184,6 @@ def lu_factor(a):
     """In-place LU decomposition with partial pivoting; returns the row permutation."""
     n = a.shape[0]
     perm = np.arange(n)
-    columns = np.empty(n, np.int64)
     for k in range(n):
         p = k
         for i in range(k + 1, n):
@@ -197,19 +196,11 @@ def lu_factor(a):
                 a[k, j], a[p, j] = a[p, j], a[k, j]
             perm[k], perm[p] = perm[p], perm[k]
         pivot = a[k, k]
-        # the pivot row's nonzero columns: the iteration matrices are mostly zeros (a diagonal mass
-        # block, a few entries per constraint row), and subtracting factor × 0 changes nothing
-        count = 0
-        for j in range(k + 1, n):
-            if a[k, j] != 0.0:
-                columns[count] = j
-                count += 1
         for i in range(k + 1, n):
             a[i, k] /= pivot
             factor = a[i, k]
             if factor != 0.0:
-                for c in range(count):
-                    j = columns[c]
+                for j in range(k + 1, n):
                     a[i, j] -= factor * a[k, j]
     return perm
 
