@@ -140,17 +140,13 @@ class Stepper:
         self.w = joint_rate_jacobian(system)[self.friction_joints]
         self.m = system.mass_diagonal
         s, joints = system, self.friction_joints
-        # the kernel's system argument, packed once (a step's Python part is mostly argument passing)
-        self._system_arrays = kernels.pack_system(dict(
-            mass=s.mass_diagonal, gravity=s.gravity_force, rev_a=s.rev_a, rev_b=s.rev_b, rev_sa=s.rev_sa,
-            rev_sb=s.rev_sb, pri_a=s.pri_a, pri_b=s.pri_b, pri_sa=s.pri_sa, pri_sb=s.pri_sb, pri_normal=s.pri_normal,
-            pri_angle=s.pri_angle_rad, drv_body=s.driver_body, drv_s=s.driver_s, drv_dir=s.driver_dir,
-            spring_a=s.spring_a, spring_b=s.spring_b, spring_sa=s.spring_sa, spring_sb=s.spring_sb,
-            spring_k=s.spring_k, spring_c=s.spring_c, spring_free=s.spring_free_m, torsion_a=s.torsion_a,
-            torsion_b=s.torsion_b, torsion_k=s.torsion_k, torsion_c=s.torsion_c, torsion_free=s.torsion_free_rad,
-            force_body=s.force_body, force_s=s.force_s, force_dir=s.force_dir, torque_a=s.torque_a,
-            torque_b=s.torque_b, friction_joints=joints, friction_Nm=s.rev_friction_Nm[joints],
-            friction_m=s.rev_friction_m[joints]))
+        # the kernel's system arguments, gathered once (a step's Python part is mostly argument passing)
+        self._system_arrays = (
+            s.mass_diagonal, s.gravity_force, s.rev_a, s.rev_b, s.rev_sa, s.rev_sb, s.pri_a, s.pri_b, s.pri_sa,
+            s.pri_sb, s.pri_normal, s.pri_angle_rad, s.driver_body, s.driver_s, s.driver_dir, s.spring_a,
+            s.spring_b, s.spring_sa, s.spring_sb, s.spring_k, s.spring_c, s.spring_free_m, s.torsion_a,
+            s.torsion_b, s.torsion_k, s.torsion_c, s.torsion_free_rad, s.force_body, s.force_s, s.force_dir,
+            s.torque_a, s.torque_b, joints, s.rev_friction_Nm[joints], s.rev_friction_m[joints])
         self._zero_pose = np.zeros(3)
         self._no_targets = np.zeros(0)
 
@@ -229,7 +225,7 @@ class Stepper:
              base_pose: np.ndarray | None = None, base_velocity: np.ndarray | None = None) -> State:
         """The state after a step of ``h`` seconds with ``inputs``, the drivers' ``targets`` and
         the base's pose and velocity (default at rest at (0, 0, 0)) at their end-of-step values."""
-        s, p = self.system, self.scheme
+        s, p, joints = self.system, self.scheme, self.friction_joints
         inputs = np.asarray(inputs, float)
         targets = self._no_targets if targets is None else np.asarray(targets, float)
         if len(inputs) != len(s.input_names):
@@ -239,15 +235,17 @@ class Stepper:
             raise ValueError(f"expected {len(s.driver_names)} driver targets, got {len(targets)}")
         if not h > 0:
             raise ValueError(f"the step must be positive (got {h} s)")
-        q, v, acc, alg, lam, torque, iterations = kernels.generalized_alpha_step(
+        q, v, acc, alg, lam, tau, iterations = kernels.generalized_alpha_step(
             state.q, state.v, state.acceleration, state.algorithmic_acceleration, state.multipliers_N,
-            state.friction_torque_Nm, h, p.alpha_m, p.alpha_f, p.beta, p.gamma, inputs, targets,
+            state.friction_torque_Nm[joints], h, p.alpha_m, p.alpha_f, p.beta, p.gamma, inputs, targets,
             self._zero_pose if base_pose is None else np.asarray(base_pose, float),
             self._zero_pose if base_velocity is None else np.asarray(base_velocity, float),
             *self._system_arrays, self.creep, self.tolerance_m, self.max_iterations)
         if iterations < 0:
             raise ConvergenceError(f"step at t = {state.time_s:.6f} s did not converge in "
                                    f"{self.max_iterations} iterations")
+        torque = np.zeros(s.friction_count)
+        torque[joints] = tau
         return State(state.time_s + h, q, v, acc, alg, lam, torque)
 
 

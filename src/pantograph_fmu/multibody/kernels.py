@@ -221,104 +221,17 @@ def lu_solve(lu, perm, b):
     return x
 
 
-# The order of the system's arrays in ``pack_system``: real (float) arrays, then integer ones.
-PACKED_REAL = ("mass", "gravity", "rev_sa", "rev_sb", "pri_sa", "pri_sb", "pri_normal", "pri_angle", "drv_s", "drv_dir",
-               "spring_sa", "spring_sb", "spring_k", "spring_c", "spring_free", "torsion_k", "torsion_c",
-               "torsion_free", "force_s", "force_dir", "friction_Nm", "friction_m")
-PACKED_INTEGER = ("rev_a", "rev_b", "pri_a", "pri_b", "drv_body", "spring_a", "spring_b", "torsion_a", "torsion_b",
-                  "force_body", "torque_a", "torque_b", "friction_joints")
-
-
-def pack_system(arrays: dict):
-    """The system's arrays (named as in ``PACKED_REAL`` and ``PACKED_INTEGER``) as one float array, one
-    integer array and their counts (coordinates; revolute, prismatic joints, drivers, springs, torsion
-    springs, point forces, torques, friction joints), what ``generalized_alpha_step`` takes: a compiled
-    call costs ≈ 0.15 µs per array argument, and the step has 35 system arrays."""
-    real = np.concatenate([np.asarray(arrays[name], float).reshape(-1) for name in PACKED_REAL])
-    integer = np.concatenate([np.asarray(arrays[name], np.int64).reshape(-1) for name in PACKED_INTEGER])
-    counts = np.array([len(arrays["mass"])] + [len(arrays[name]) for name in
-                                               ("rev_a", "pri_a", "drv_body", "spring_a", "torsion_a", "force_body",
-                                                "torque_a", "friction_joints")], np.int64)
-    return real, integer, counts
-
-
-@njit(cache=True, inline="always")
-def _take(array, start, count, columns):
-    """``count`` rows of ``columns`` values from ``array[start:]`` (1 column: a vector), and the next start."""
-    end = start + count * columns
-    return array[start:end], end
-
-
 @njit(cache=True, boundscheck=False)
 def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, beta, gamma, inputs, targets,
-                           ground, ground_v, real, integer, counts, creep, tolerance, max_iterations):
+                           ground, ground_v, mass, gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal,
+                           pri_angle, drv_body, drv_s, drv_dir, spring_a, spring_b, spring_sa, spring_sb, spring_k,
+                           spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
+                           force_body, force_s, force_dir, torque_a, torque_b, friction_joints, friction_Nm, friction_m, creep, tolerance, max_iterations):
     """One index-3 generalized-α step with joint friction (see ``integrator`` for the equations).
 
-    ``lam0`` are the reactions [N], ``tau0`` the friction torques of all revolute joints [N·m];
-    ``ground``, ``ground_v`` the base's pose and velocity at the end of the step; ``real``,
-    ``integer``, ``counts`` the system (``pack_system``). Returns (q, v, q̈, a, λ, τ of all revolute
-    joints, iterations); iterations < 0 if it failed.
+    ``lam0`` are the reactions [N], ``tau0`` the friction torques of ``friction_joints``
+    [N·m]; ``ground``, ``ground_v`` the base's pose and velocity at the end of the step. Returns (q, v, q̈, a, λ, τ, iterations); iterations < 0 if it failed.
     """
-    n, n_rev, n_pri, n_drv, n_spring, n_torsion, n_force, n_torque, n_friction = (
-        counts[0], counts[1], counts[2], counts[3], counts[4], counts[5], counts[6], counts[7], counts[8])
-    at = 0
-    mass, at = _take(real, at, n, 1)
-    gravity, at = _take(real, at, n, 1)
-    rev_sa, at = _take(real, at, n_rev, 2)
-    rev_sb, at = _take(real, at, n_rev, 2)
-    pri_sa, at = _take(real, at, n_pri, 2)
-    pri_sb, at = _take(real, at, n_pri, 2)
-    pri_normal, at = _take(real, at, n_pri, 2)
-    pri_angle, at = _take(real, at, n_pri, 1)
-    drv_s, at = _take(real, at, n_drv, 2)
-    drv_dir, at = _take(real, at, n_drv, 2)
-    spring_sa, at = _take(real, at, n_spring, 2)
-    spring_sb, at = _take(real, at, n_spring, 2)
-    spring_k, at = _take(real, at, n_spring, 1)
-    spring_c, at = _take(real, at, n_spring, 1)
-    spring_free, at = _take(real, at, n_spring, 1)
-    torsion_k, at = _take(real, at, n_torsion, 1)
-    torsion_c, at = _take(real, at, n_torsion, 1)
-    torsion_free, at = _take(real, at, n_torsion, 1)
-    force_s, at = _take(real, at, n_force, 2)
-    force_dir, at = _take(real, at, n_force, 2)
-    friction_Nm, at = _take(real, at, n_friction, 1)
-    friction_m, at = _take(real, at, n_friction, 1)
-    at = 0
-    rev_a, at = _take(integer, at, n_rev, 1)
-    rev_b, at = _take(integer, at, n_rev, 1)
-    pri_a, at = _take(integer, at, n_pri, 1)
-    pri_b, at = _take(integer, at, n_pri, 1)
-    drv_body, at = _take(integer, at, n_drv, 1)
-    spring_a, at = _take(integer, at, n_spring, 1)
-    spring_b, at = _take(integer, at, n_spring, 1)
-    torsion_a, at = _take(integer, at, n_torsion, 1)
-    torsion_b, at = _take(integer, at, n_torsion, 1)
-    force_body, at = _take(integer, at, n_force, 1)
-    torque_a, at = _take(integer, at, n_torque, 1)
-    torque_b, at = _take(integer, at, n_torque, 1)
-    friction_joints, at = _take(integer, at, n_friction, 1)
-    return _generalized_alpha_step(
-        q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, beta, gamma, inputs, targets, ground, ground_v, mass,
-        gravity, rev_a, rev_b, rev_sa.reshape((n_rev, 2)), rev_sb.reshape((n_rev, 2)), pri_a, pri_b,
-        pri_sa.reshape((n_pri, 2)), pri_sb.reshape((n_pri, 2)), pri_normal.reshape((n_pri, 2)), pri_angle, drv_body,
-        drv_s.reshape((n_drv, 2)), drv_dir.reshape((n_drv, 2)), spring_a, spring_b, spring_sa.reshape((n_spring, 2)),
-        spring_sb.reshape((n_spring, 2)), spring_k, spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c,
-        torsion_free, force_body, force_s.reshape((n_force, 2)), force_dir.reshape((n_force, 2)), torque_a, torque_b,
-        friction_joints, friction_Nm, friction_m, creep, tolerance, max_iterations)
-
-
-@njit(cache=True, boundscheck=False)
-def _generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau_all0, h, alpha_m, alpha_f, beta, gamma, inputs, targets,
-                            ground, ground_v, mass, gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb,
-                            pri_normal, pri_angle, drv_body, drv_s, drv_dir, spring_a, spring_b, spring_sa, spring_sb,
-                            spring_k, spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
-                            force_body, force_s, force_dir, torque_a, torque_b, friction_joints, friction_Nm, friction_m,
-                            creep, tolerance, max_iterations):
-    """``generalized_alpha_step`` on the system's arrays one by one."""
-    tau0 = np.empty(friction_joints.shape[0])
-    for k in range(friction_joints.shape[0]):
-        tau0[k] = tau_all0[friction_joints[k]]
     n = q0.shape[0]
     nb = n // 3
     nr = friction_joints.shape[0]
@@ -397,6 +310,7 @@ def _generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau_all0, h, alpha_m, alph
         if iteration == max_iterations:
             break
         if not have_factor or not np.array_equal(sticking, factored):
+            # the tangents only here: the residuals need the force alone
             _, kt, ct = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa,
                                     spring_sb, spring_k, spring_c, spring_free, torsion_a, torsion_b, torsion_k,
                                     torsion_c, torsion_free, force_body, force_s, force_dir, torque_a, torque_b)
@@ -441,10 +355,7 @@ def _generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau_all0, h, alpha_m, alph
     a1 = (q1 - q_pred) / (beta * h * h)
     v1 = v_pred + (gamma * h) * a1
     acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
-    tau_all = np.zeros(rev_a.shape[0])
-    for k in range(nr):
-        tau_all[friction_joints[k]] = tau[k] * beta_p
-    return q1, v1, acc1, a1, lam * beta_p, tau_all, iterations
+    return q1, v1, acc1, a1, lam * beta_p, tau * beta_p, iterations
 
 
 @njit(cache=True, boundscheck=False)
