@@ -52,7 +52,7 @@ from modelkit.model import StepMayShrink, StepSizeCache
 
 from .head_roll import ANGLE, RATE, HeadRoll
 from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
-from .multibody import kernels as multibody_kernels
+from .multibody.model import ground_load, spring_tensions
 from .multibody.pantograph import ELECTROMAGNETIC_INPUTS, LOADED_BODIES, Pantograph, build, static_characteristic
 from .track import TabulatedTrack, TrackProfile
 from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on, step as vehicle_step
@@ -152,9 +152,6 @@ class PantographVehicleModel:
         self.from_outside = np.array([name != "drive_torque_Nm" for name in s.input_names])
         suspension = [i for i, name in enumerate(s.spring_names) if name.startswith("suspension_")]
         self.suspension = np.array(suspension, np.int64)
-        # the compiled tension call's arguments after (q, v) (outputs: one call per step)
-        self._suspension_arguments = (np.zeros(3), np.zeros(3), self.suspension, s.spring_a, s.spring_b, s.spring_sa,
-                                      s.spring_sb, s.spring_k, s.spring_c, s.spring_free_m)
         self.nominal_height_m = p["drive.nominal_working_height_m"]
         self._last_vehicle_step = None   # (state stepped from, h, result): a fixed-point iteration repeats it
         self._last_base_motion = None
@@ -209,12 +206,9 @@ class PantographVehicleModel:
         return u, lateral_m, moment_Nm
 
     def _base_load(self, pantograph: State, u: np.ndarray, pose: np.ndarray, head_roll: np.ndarray) -> np.ndarray:
-        """The pantograph's load on its base (Fx, Fz, M about the mounting point, M_roll)
-        (``multibody.model.ground_load``, its kernel called directly: once per step)."""
-        s = self.pantograph.system
-        fx, fz, moment = multibody_kernels.ground_load(pantograph.q, pantograph.acceleration, s.mass_diagonal,
-                                                       s.gravity_force, u, self.from_outside, s.force_body,
-                                                       s.force_s, s.force_dir, s.torque_a, s.torque_b, pose[:2])
+        """The pantograph's load on its base (Fx, Fz, M about the mounting point, M_roll)."""
+        fx, fz, moment = ground_load(self.pantograph.system, pantograph.q, pantograph.acceleration, u,
+                                     self.from_outside, pose[:2])
         roll = self.roll
         return np.array([fx, fz, moment, roll.stiffness_Nm_per_rad * head_roll[ANGLE]
                          + roll.damping_Nms_per_rad * head_roll[RATE]])
@@ -318,7 +312,7 @@ class PantographVehicleModel:
 
     def _suspension_force_N(self, q: np.ndarray, v: np.ndarray) -> float:
         """The head suspension's total compression force (both spring-dampers: the planar chain's)."""
-        return -float(multibody_kernels.spring_tensions(q, v, *self._suspension_arguments).sum())
+        return -float(spring_tensions(self.pantograph.system, q, v, self.suspension).sum())
 
     def _contact_point(self, q: np.ndarray, v: np.ndarray | None = None):
         """Position (x, z) of the contact strip and its vertical velocity."""
