@@ -279,9 +279,9 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
             acc1[i] = (1 - alpha_m) / (1 - alpha_f) * a1[i] + acc_known[i]
         phi, jac, hdiag = constraint_terms(q1, ground, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa,
                                            pri_sb, pri_normal, pri_angle, drv_body, drv_s, drv_dir)
-        f, _, _ = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k,
-                                spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
-                                force_body, force_s, force_dir, torque_a, torque_b, False)
+        f, _, _ = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb,
+                              spring_k, spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
+                              force_body, force_s, force_dir, torque_a, torque_b, False)
         for i in range(n):
             r[i] = mass[i] * acc1[i] / beta_p - f[i] / beta_p
         for c in range(m):
