@@ -97,16 +97,21 @@ def constraint_terms(q, ground, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_
 @njit(cache=True, boundscheck=False)
 def force_terms(q, v, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c, spring_free,
                 torsion_a, torsion_b, torsion_k, torsion_c, torsion_free, force_body, force_s, force_dir, torque_a,
-                torque_b):
+                torque_b, tangents=True):
     """(f, K_t, C_t): applied generalized force and its tangents −∂f/∂q, −∂f/∂q̇ (springs only:
-    the dampers' geometric terms and the point forces' load stiffness are left out)."""
+    the dampers' geometric terms and the point forces' load stiffness are left out).
+
+    ``tangents`` False: K_t and C_t are empty (0 × 0; a Newton residual needs f only, the same f).
+    """
     n = q.shape[0]
     nb = n // 3
     f = gravity.copy()
-    kt = np.zeros((n, n))
-    ct = np.zeros((n, n))
+    size = n if tangents else 0
+    kt = np.zeros((size, size))
+    ct = np.zeros((size, size))
     g = np.zeros((2, 6))
     cols = np.zeros(6, np.int64)
+    along = np.empty(6)
     for k in range(spring_a.shape[0]):
         a, b = spring_a[k], spring_b[k]
         xa, za, ta = _pose(q, nb, a, ground)
@@ -127,13 +132,14 @@ def force_terms(q, v, ground, ground_v, inputs, gravity, spring_a, spring_b, spr
         for i in range(3):
             cols[i] = 3 * a + i if a < nb else -1
             cols[3 + i] = 3 * b + i if b < nb else -1
-        along = np.empty(6)
         for i in range(6):
             along[i] = ex * g[0, i] + ez * g[1, i]
         for i in range(6):
             if cols[i] < 0:
                 continue
             f[cols[i]] -= tension * along[i]
+            if not tangents:
+                continue
             for j in range(6):
                 if cols[j] < 0:
                     continue
@@ -153,7 +159,7 @@ def force_terms(q, v, ground, ground_v, inputs, gravity, spring_a, spring_b, spr
                 continue
             f[i] += sign * torque
             for j, other in ((3 * b + 2, 1.0), (3 * a + 2, -1.0)):
-                if j < n:
+                if j < n and tangents:
                     kt[i, j] += sign * other * torsion_k[k]
                     ct[i, j] += sign * other * torsion_c[k]
     nf = force_body.shape[0]
@@ -264,23 +270,24 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
     previous = np.inf
     change = np.inf
     iterations = -1
+    a1, v1, acc1, trial = np.empty(n), np.empty(n), np.empty(n), np.empty(nr)
     for iteration in range(max_iterations + 1):
         # residual at the current iterate
-        a1 = (q1 - q_pred) / (beta * h * h)
-        v1 = v_pred + (gamma * h) * a1
-        acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
+        for i in range(n):      # in place (the formulas after the loop, element by element)
+            a1[i] = (q1[i] - q_pred[i]) / (beta * h * h)
+            v1[i] = v_pred[i] + (gamma * h) * a1[i]
+            acc1[i] = (1 - alpha_m) / (1 - alpha_f) * a1[i] + acc_known[i]
         phi, jac, hdiag = constraint_terms(q1, ground, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa,
                                            pri_sb, pri_normal, pri_angle, drv_body, drv_s, drv_dir)
-        f, kt, ct = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k,
-                                spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
-                                force_body, force_s, force_dir, torque_a, torque_b)
+        f, _, _ = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb,
+                              spring_k, spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
+                              force_body, force_s, force_dir, torque_a, torque_b, False)
         for i in range(n):
             r[i] = mass[i] * acc1[i] / beta_p - f[i] / beta_p
         for c in range(m):
             r[n + c] = phi[c]
             for i in range(n):
                 r[i] += jac[c, i] * lam[c]
-        trial = np.empty(nr)
         for k in range(nr):
             # relative angular velocity; a joint on the ground turns against the base's rate
             omega = 0.0
@@ -303,6 +310,10 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
         if iteration == max_iterations:
             break
         if not have_factor or not np.array_equal(sticking, factored):
+            # the tangents only here: the residuals need the force alone
+            _, kt, ct = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa,
+                                    spring_sb, spring_k, spring_c, spring_free, torsion_a, torsion_b, torsion_k,
+                                    torsion_c, torsion_free, force_body, force_s, force_dir, torque_a, torque_b)
             lu[:, :] = 0.0
             for i in range(n):
                 lu[i, i] = mass[i] + hdiag[i]
