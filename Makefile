@@ -38,8 +38,8 @@ test-all: $(VENV)/.installed system-deps
 bench: $(VENV)/.installed fmus
 	$(VENV)/bin/python benchmarks/run.py
 
-# FMI 2.0 co-simulation FMUs (pythonfmu), validated with fmpy: fmus/Catenary.fmu, fmus/Pantograph.fmu, fmus/Aerodynamics.fmu,
-# fmus/PantographVehicle.fmu
+# FMI 2.0 co-simulation FMUs (pythonfmu), validated with fmpy: fmus/Catenary.fmu, fmus/Pantograph.fmu,
+# fmus/PantographVehicle.fmu, fmus/Aerodynamics.fmu, fmus/Electromagnetics.fmu; and fmus/*.ssp
 fmus: $(VENV)/.installed
 	$(VENV)/bin/python -m pantocat.fmubuild --out fmus
 

@@ -129,3 +129,17 @@ def test_validate_into_an_earlier_validation_needs_overwrite_and_then_leaves_no_
     names = sorted(p.name for p in out.iterdir())
     assert not any("250" in name for name in names), names
     assert sorted(summary_of(out)["files"]) == names
+
+
+def test_files_written_atomically_get_the_umask_s_permissions_not_the_temporary_file_s(tmp_path):
+    """mkstemp makes its file 0600: renamed into place as it is, a shared sweep folder's results could
+    be read by their owner alone. They get what any file gets (0666 less the umask), as results.csv does."""
+    folder = OutputFolder(tmp_path / "run", "run")
+    folder.write("table.csv", lambda path: path.write_text("a\n1\n"))
+    folder.save()
+    plain = tmp_path / "run" / "plain.txt"
+    plain.write_text("x")
+    expected = plain.stat().st_mode & 0o777
+    assert expected & 0o044          # the test's umask lets others read (else it shows nothing)
+    for name in ("table.csv", "summary.json"):
+        assert (tmp_path / "run" / name).stat().st_mode & 0o777 == expected

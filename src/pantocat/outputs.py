@@ -31,6 +31,9 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Iterator
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)   # the process's umask, read once (umask() can only be read by setting it)
+
 SUMMARY = "summary.json"
 STATUSES = ("running", "complete", "failed", "interrupted")
 
@@ -154,6 +157,8 @@ class OutputFolder:
         os.close(handle)
         try:
             yield Path(temporary)
+            # mkstemp makes the file private (0600); a result is made as any other file is (umask)
+            os.chmod(temporary, 0o666 & ~_UMASK)
             os.replace(temporary, target)
         except BaseException:
             with contextlib.suppress(FileNotFoundError):
