@@ -136,13 +136,17 @@ def test_gauss_seidel_steps_an_fmu_after_the_sources_of_its_feedthrough(toys, tm
 
 
 def test_components_feeding_each_other_through_feedthrough_cannot_be_ordered():
+    """B's z feeds through from u, which A's y1 feeds: B after A. A's input v feeds through only to
+    y2: while y2 is not connected, A may step first; once it feeds B, no order steps each after its
+    sources."""
     def link(source, output, target, variable):
         return Link(target=target, target_name=f"{'AB'[target]}.{variable}", variable=variable, type="Real",
                     source=source, source_variable=output)
-    links = [link(0, "y1", 1, "u"), link(1, "z", 0, "v")]
     feedthrough = [{"y1": frozenset({"w"}), "y2": frozenset({"v"})}, {"z": frozenset({"u"})}]
+    links = [link(0, "y1", 1, "u"), link(1, "z", 0, "v")]
+    assert step_order(links, feedthrough, [1, 0], ["A", "B"]) == [0, 1]
     with pytest.raises(ValueError, match="the components B -> A -> B feed each other"):
-        step_order(links, feedthrough, [0, 1], ["A", "B"])
+        step_order(links + [link(0, "y2", 1, "u2")], feedthrough, [0, 1], ["A", "B"])
 
 
 def gain_loop_ssd(folder, toys, gains):

@@ -380,7 +380,7 @@ class ModelSlave(Fmi2Slave):
                 self.initial_outputs()
                 self._dirty = False
             elif self.phase == STEPPING and self._feedthrough:
-                self.follow_inputs()
+                self._guard("get", self.follow_inputs)
         return getter()
 
     # -- logging -----------------------------------------------------------------------------------

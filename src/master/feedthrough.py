@@ -138,8 +138,12 @@ def step_order(links: Sequence, feedthrough: Sequence[Feedthrough], preferred: S
 
     A cycle of such components cannot be ordered: ``ValueError`` names them."""
     after: dict[int, set[int]] = {i: set() for i in preferred}
+    # only outputs that feed something count: an input feeding through to an unconnected output
+    # does not tie its component to the input's source
+    connected = {(link.source, link.source_variable) for link in links if link.source is not None}
     for link in links:
-        feeds_through = any(link.variable in inputs for inputs in feedthrough[link.target].values())
+        feeds_through = any(link.variable in inputs for output, inputs in feedthrough[link.target].items()
+                            if (link.target, output) in connected)
         if link.source is not None and link.source != link.target and feeds_through:
             after[link.target].add(link.source)
     order: list[int] = []

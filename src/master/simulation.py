@@ -62,12 +62,13 @@ def simulate(scenario: Scenario | str | Path, stop_time: float | None = None, *,
 def _simulate(scenario: Scenario, stop_time, start_time, parameter_overrides, settings, sink, progress) -> Summary:
     settings, start, stop = settings_for_run(scenario, settings, start_time, stop_time)
     parameters, system_values = parameters_for_run(scenario, parameter_overrides)
+    # an order the feedthrough forbids is refused here, with the other settings, before anything is opened
+    order = step_order_for_run(scenario, settings, links_for(scenario, system_values)[0])
     sink_obj = as_sink(sink)
     summary = Summary(scenario=str(scenario.path), algorithm=settings.algorithm,
                       start_time=start, stop_time=stop, end_time=start)
     if sink is None:
         summary.results = sink_obj
-    order = step_order_for_run(scenario, settings, links_for(scenario, system_values)[0])
     wall = _time.perf_counter()
     slaves: list[Slave] = []
     algorithm = None
