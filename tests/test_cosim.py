@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import master
 from pantocat.cli import main
 from pantocat.cosim import run_scenario
 
@@ -140,3 +141,16 @@ def test_non_physical_fmu_parameter_is_refused_before_the_first_step(project_tre
     assert code == 2
     assert "contact_wire.tension_N" in capsys.readouterr().err
     assert json.loads((tmp_path / "summary.json").read_text())["complete"] is False
+
+
+def test_a_pantograph_and_an_air_table_that_disagree_on_the_direction_of_travel_are_warned_of(project_tree):
+    from pantocat.cosim import direction_warnings
+    with master.read_scenario(project_tree / "scenarios" / "multidomain_160kmh.ssd") as scenario:
+        assert direction_warnings(scenario, {}) == []
+        (warning,) = direction_warnings(scenario, {"Aerodynamics.operation.knee_leading": False})
+        assert ("PantographVehicle.vehicle.pantograph_knee_leading = true" in warning
+                and "Aerodynamics.operation.knee_leading = false" in warning)
+        both = {"Aerodynamics.operation.knee_leading": False, "PantographVehicle.vehicle.pantograph_knee_leading": False}
+        assert direction_warnings(scenario, both) == []
+    with master.read_scenario(project_tree / "scenarios" / "multibody_160kmh.ssd") as scenario:
+        assert direction_warnings(scenario, {"PantographVehicle.vehicle.pantograph_knee_leading": False}) == []

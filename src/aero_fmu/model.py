@@ -69,7 +69,7 @@ class AerodynamicModel:
         if table.fingerprint != parameter_fingerprint(p):
             raise TableError(f"{table_file}: the force table was built from other parameters (fingerprint "
                              f"{table.fingerprint or 'missing'}, these parameters give {parameter_fingerprint(p)}): "
-                             f"keep the table's parameters (all but operation.*) or rebuild it (pantocat aero table)")
+                             f"keep the table's parameters (all but operation.*) or rebuild it (pantocat aero table; inside an FMU: make fmus)")
         return cls(table, p, log)
 
     def load(self, inputs, t: float, warn: bool = False) -> AerodynamicLoad:

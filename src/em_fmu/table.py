@@ -97,15 +97,15 @@ class ForceTable:
         for name, value in table_parameters(p).items():
             if name not in self.built_with:
                 raise TableError(f"{file}: the force table does not say which {name} it was built with (no "
-                                 f"'# parameter {name} = ...' line): rebuild it (pantocat em table)")
+                                 f"'# parameter {name} = ...' line): rebuild it (pantocat em table; inside an FMU: make fmus)")
             row, built = self.built_with[name]
             if built != value:
                 raise TableError(f"{file}, row {row}: the force table was built with {name} = {built!r}, the "
-                                 f"parameters give {value!r}: rebuild it (pantocat em table)")
+                                 f"parameters give {value!r}: rebuild it (pantocat em table; inside an FMU: make fmus)")
         if self.fingerprint != parameter_fingerprint(p):
             raise TableError(f"{file}: the force table's fingerprint {self.fingerprint or '(missing)'} is not that "
                              f"of the parameter values it lists ({parameter_fingerprint(p)}): rebuild it "
-                             f"(pantocat em table)")
+                             f"(pantocat em table; inside an FMU: make fmus)")
 
 
 def build_table(p, multibody=None, catenary=None) -> ForceTable:

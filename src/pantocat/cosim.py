@@ -97,6 +97,27 @@ def speed_warnings(scenario, overrides: dict) -> list[str]:
                        float(parameter_value(scenario, catenary, "contact_wire.linear_mass_kg_per_m", overrides)))
 
 
+# One fact held by two FMUs: the direction the pantograph runs in (knee leading or trailing) decides
+# how the air loads it, and the aerodynamic table reads it from its own parameter.
+DIRECTION_PARAMETERS = (("PantographVehicle", "vehicle.pantograph_knee_leading"),
+                        ("Aerodynamics", "operation.knee_leading"))
+
+
+def direction_warnings(scenario, overrides: dict) -> list[str]:
+    """A warning when the pantograph and the air-load table disagree on the direction of travel."""
+    found = []
+    for model, name in DIRECTION_PARAMETERS:
+        component = component_of_model(scenario, model)
+        if component is None or name not in component.variables:
+            return []
+        found.append((f"{component.name}.{name}", bool(parameter_value(scenario, component, name, overrides))))
+    (first, a), (second, b) = found
+    if a == b:
+        return []
+    return [f"warning: {first} = {str(a).lower()} but {second} = {str(b).lower()}: the air loads the pantograph "
+            f"as if it ran the other way round; set both alike (--set)"]
+
+
 def result_warnings(scenario, results_csv: Path, overrides: dict) -> list[str]:
     """Warnings for recorded results outside the catenary model's validity (see parameter_sets.validity_warnings)."""
     catenary = component_of_model(scenario, CATENARY_MODEL)
@@ -169,7 +190,7 @@ def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = No
     stage = "reading the scenario"
     try:
         with master.read_scenario(scenario_path) as scenario:
-            report["warnings"] = speed_warnings(scenario, overrides)
+            report["warnings"] = speed_warnings(scenario, overrides) + direction_warnings(scenario, overrides)
             for warning in report["warnings"]:
                 notify(warning)
             folder.save()
