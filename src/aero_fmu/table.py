@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,6 +37,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from modelkit.errors import ModelError
+from modelkit.tables import force_table_rows
 
 from .parameters import OPERATION
 from .parts import LOADS, configuration_at, part_loads
@@ -164,7 +164,7 @@ def read_table(file) -> ForceTable:
     lines = text.splitlines()
     if not lines or lines[0] != TITLE:
         raise TableError(f"{file}, row 1: not an aero_fmu force table (the first line must be '{TITLE}')")
-    fingerprints, calibration, rows, header_seen = {}, [], [], False
+    fingerprints, calibration, data_lines = {}, [], []
     for number, line in enumerate(lines, start=1):
         if line.startswith("#"):
             key, _, value = line[1:].strip().partition(":")
@@ -173,23 +173,8 @@ def read_table(file) -> ForceTable:
             elif line.startswith(("# calibration", "#   ")):
                 calibration.append(line[2:])
             continue
-        if not header_seen:
-            if tuple(c.strip() for c in line.split(",")) != COLUMNS:
-                raise TableError(f"{file}, row {number}: expected the columns {','.join(COLUMNS)}, got '{line}'")
-            header_seen = True
-            continue
-        fields = line.split(",")
-        if len(fields) != len(COLUMNS):
-            raise TableError(f"{file}, row {number}: {len(fields)} fields, expected {len(COLUMNS)}: '{line}'")
-        try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            raise TableError(f"{file}, row {number}: not a number in '{line}'") from None
-        if not all(math.isfinite(v) for v in values):
-            raise TableError(f"{file}, row {number}: not a finite number in '{line}'")
-        rows.append((number, values))
-    if not rows:
-        raise TableError(f"{file}: the force table has no rows")
+        data_lines.append((number, line))
+    rows = force_table_rows(file, data_lines, COLUMNS, TableError)
     data = np.array([values for _, values in rows])
     speeds, heights = np.unique(data[:, 1]), np.unique(data[:, 2])
     if len(speeds) < 2 or len(heights) < 2 or speeds[0] != 0.0:

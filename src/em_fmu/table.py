@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -30,6 +29,7 @@ import numpy as np
 from scipy.interpolate import RectBivariateSpline
 
 from modelkit.errors import ModelError
+from modelkit.tables import force_table_rows
 
 COLUMNS = ("working_height_m", "lateral_position_m", "vertical_force_N_per_A2", "rolling_moment_Nm_per_A2",
            "frame_force_N_per_A2")
@@ -149,7 +149,7 @@ def read_table(file) -> ForceTable:
     lines = text.splitlines()
     if not lines or lines[0] != TITLE:
         raise TableError(f"{file}, row 1: not an em_fmu force table (the first line must be '{TITLE}')")
-    fingerprint, rows, header_seen, built_with = "", [], False, {}
+    fingerprint, data_lines, built_with = "", [], {}
     for number, line in enumerate(lines, start=1):
         if line.startswith("#"):
             if line.startswith("# parameter fingerprint:"):
@@ -164,23 +164,8 @@ def read_table(file) -> ForceTable:
                     raise TableError(f"{file}, row {number}: expected '# parameter NAME = VALUE' (VALUE in JSON), "
                                      f"got '{line}'") from None
             continue
-        if not header_seen:
-            if tuple(c.strip() for c in line.split(",")) != COLUMNS:
-                raise TableError(f"{file}, row {number}: expected the columns {','.join(COLUMNS)}, got '{line}'")
-            header_seen = True
-            continue
-        fields = line.split(",")
-        if len(fields) != len(COLUMNS):
-            raise TableError(f"{file}, row {number}: {len(fields)} fields, expected {len(COLUMNS)}: '{line}'")
-        try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            raise TableError(f"{file}, row {number}: not a number in '{line}'") from None
-        if not all(math.isfinite(v) for v in values):
-            raise TableError(f"{file}, row {number}: not a finite number in '{line}'")
-        rows.append((number, values))
-    if not rows:
-        raise TableError(f"{file}: the force table has no rows")
+        data_lines.append((number, line))
+    rows = force_table_rows(file, data_lines, COLUMNS, TableError)
     data = np.array([values for _, values in rows])
     heights, lateral = np.unique(data[:, 0]), np.unique(data[:, 1])
     if len(heights) < 4 or len(lateral) < 4:
