@@ -94,6 +94,25 @@ def constraint_terms(q, ground, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_
     return phi, jac, hdiag
 
 
+@njit(cache=True, inline="always")
+def _spring(q, v, nb, ground, ground_v, k, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c,
+            spring_free):
+    """Spring-damper ``k``: its tension k (length − free length) + c d(length)/dt, its length, its
+    direction (ex, ez) from a to b, and its attachment arms (ax, az), (bx, bz) on bodies a and b."""
+    a, b = spring_a[k], spring_b[k]
+    xa, za, ta = _pose(q, nb, a, ground)
+    xb, zb, tb = _pose(q, nb, b, ground)
+    ax, az = _arm(ta, spring_sa[k, 0], spring_sa[k, 1])
+    bx, bz = _arm(tb, spring_sb[k, 0], spring_sb[k, 1])
+    dx, dz = xb + bx - xa - ax, zb + bz - za - az
+    length = np.sqrt(dx * dx + dz * dz)
+    ex, ez = dx / length, dz / length
+    vax, vaz, wa = _pose(v, nb, a, ground_v)
+    vbx, vbz, wb = _pose(v, nb, b, ground_v)
+    rate = ex * (vbx - wb * bz - vax + wa * az) + ez * (vbz + wb * bx - vaz - wa * ax)
+    return spring_k[k] * (length - spring_free[k]) + spring_c[k] * rate, length, ex, ez, ax, az, bx, bz
+
+
 @njit(cache=True, boundscheck=False)
 def force_terms(q, v, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c, spring_free,
                 torsion_a, torsion_b, torsion_k, torsion_c, torsion_free, force_body, force_s, force_dir, torque_a,
@@ -114,17 +133,8 @@ def force_terms(q, v, ground, ground_v, inputs, gravity, spring_a, spring_b, spr
     along = np.empty(6)
     for k in range(spring_a.shape[0]):
         a, b = spring_a[k], spring_b[k]
-        xa, za, ta = _pose(q, nb, a, ground)
-        xb, zb, tb = _pose(q, nb, b, ground)
-        ax, az = _arm(ta, spring_sa[k, 0], spring_sa[k, 1])
-        bx, bz = _arm(tb, spring_sb[k, 0], spring_sb[k, 1])
-        dx, dz = xb + bx - xa - ax, zb + bz - za - az
-        length = np.sqrt(dx * dx + dz * dz)
-        ex, ez = dx / length, dz / length
-        vax, vaz, wa = _pose(v, nb, a, ground_v)
-        vbx, vbz, wb = _pose(v, nb, b, ground_v)
-        rate = ex * (vbx - wb * bz - vax + wa * az) + ez * (vbz + wb * bx - vaz - wa * ax)
-        tension = spring_k[k] * (length - spring_free[k]) + spring_c[k] * rate
+        tension, length, ex, ez, ax, az, bx, bz = _spring(q, v, nb, ground, ground_v, k, spring_a, spring_b,
+                                                          spring_sa, spring_sb, spring_k, spring_c, spring_free)
         # G = d(pb - pa)/d(q_a, q_b), 2 x 6
         g[:, :] = 0.0
         g[0, 0], g[1, 1], g[0, 2], g[1, 2] = -1.0, -1.0, az, -ax
@@ -393,20 +403,10 @@ def ground_load(q, acc, mass, gravity, inputs, from_outside, force_body, force_s
 def spring_tensions(q, v, ground, ground_v, springs, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c,
                     spring_free):
     """The tension k (length − free length) + c d(length)/dt of each spring-damper in ``springs``
-    (the formula of ``force_terms``)."""
+    (``_spring``, as ``force_terms`` computes it)."""
     nb = q.shape[0] // 3
     out = np.empty(springs.shape[0])
     for i in range(springs.shape[0]):
-        k = springs[i]
-        a, b = spring_a[k], spring_b[k]
-        xa, za, ta = _pose(q, nb, a, ground)
-        xb, zb, tb = _pose(q, nb, b, ground)
-        ax, az = _arm(ta, spring_sa[k, 0], spring_sa[k, 1])
-        bx, bz = _arm(tb, spring_sb[k, 0], spring_sb[k, 1])
-        dx, dz = xb + bx - xa - ax, zb + bz - za - az
-        length = np.sqrt(dx * dx + dz * dz)
-        vax, vaz, wa = _pose(v, nb, a, ground_v)
-        vbx, vbz, wb = _pose(v, nb, b, ground_v)
-        rate = (dx * (vbx - wb * bz - vax + wa * az) + dz * (vbz + wb * bx - vaz - wa * ax)) / length
-        out[i] = spring_k[k] * (length - spring_free[k]) + spring_c[k] * rate
+        out[i] = _spring(q, v, nb, ground, ground_v, springs[i], spring_a, spring_b, spring_sa, spring_sb, spring_k,
+                         spring_c, spring_free)[0]
     return out
