@@ -68,25 +68,45 @@ def plot_contact_force(result, path, speed) -> None:
 
 
 def plot_support_uplift(result, path) -> None:
-    """Uplift of the contact wire at each support's steady arm [mm] against the pantograph's position."""
+    """Uplift of the contact wire at the supports' steady arms [mm], relative to the static shape.
+
+    Left, against the pantograph's position: the supports of the analysed section (the
+    standard's statistic), each with its own position marked in its colour. Right: every
+    support's maximum uplift over the run, the analysed ones in colour, so that the
+    supports outside the section (which the pantograph passes entering or leaving the
+    line) are there to compare without eleven overlapping lines.
+    """
     history = result.history
     x = history["position_m"].to_numpy()
     x0, x1 = analysed_section(result.n_spans, result.span_length_m)
-
-    figure = new_figure()
-    axes = figure.add_subplot()
-    axes.axvspan(x0, x1, color=_SECTION_COLOUR, alpha=0.5, zorder=0, label="analysed section")
-    _mark_supports(axes, result)
     analysed = supports_in_section(result)
-    for k, support_x in enumerate(result.support_positions_m):
-        in_section = k in analysed
-        axes.plot(x, 1e3 * history[support_column(k)].to_numpy(),
-                  linewidth=1.4 if in_section else 0.7, alpha=1.0 if in_section else 0.6,
-                  label=f"support at {support_x:g} m" + (" (analysed)" if in_section else ""))
-    axes.axhline(0.0, color="black", linewidth=0.6)
-    axes.set_xlim(x[0], x[-1])
-    axes.set_xlabel("pantograph position along the track [m] (grey lines: supports)")
-    axes.set_ylabel("uplift at the steady arm [mm]")
-    axes.set_title("Contact-wire uplift at the supports, relative to the static shape")
-    axes.legend(loc="upper left", fontsize="x-small", ncols=2)
+    colours = {k: f"C{i}" for i, k in enumerate(analysed)}
+
+    figure = new_figure(figsize=(11, 4.5))
+    along, maxima = figure.subplots(1, 2, width_ratios=(3, 1))
+    along.axvspan(x0, x1, color=_SECTION_COLOUR, alpha=0.5, zorder=0, label=f"analysed section {x0:g}–{x1:g} m")
+    _mark_supports(along, result)
+    for k in analysed:
+        support_x = result.support_positions_m[k]
+        along.axvline(support_x, color=colours[k], linewidth=1.0, linestyle="--", zorder=1)
+        along.plot(x, 1e3 * history[support_column(k)].to_numpy(), color=colours[k], linewidth=1.2,
+                   label=f"support at {support_x:g} m")
+    along.axhline(0.0, color="black", linewidth=0.6)
+    along.set_xlim(x[0], x[-1])
+    along.set_xlabel("pantograph position along the track [m] (dashed: the support's own position)")
+    along.set_ylabel("uplift at the steady arm [mm]")
+    along.set_title("Supports of the analysed section")
+    along.legend(loc="upper left", fontsize="small")
+
+    peaks = [1e3 * float(history[support_column(k)].max()) for k in range(len(result.support_positions_m))]
+    maxima.axvspan(x0, x1, color=_SECTION_COLOUR, alpha=0.5, zorder=0)
+    maxima.vlines(result.support_positions_m, 0.0, peaks, color="0.6", linewidth=2.0)
+    maxima.vlines(result.support_positions_m[analysed], 0.0, [peaks[k] for k in analysed],
+                  color=[colours[k] for k in analysed], linewidth=3.0)
+    maxima.plot(result.support_positions_m, peaks, linestyle="none", marker="o", color="0.4", markersize=4)
+    maxima.axhline(0.0, color="black", linewidth=0.6)
+    maxima.set_xlabel("support position [m]")
+    maxima.set_ylabel("maximum uplift [mm]")
+    maxima.set_title("Every support: maximum")
+    figure.suptitle("Contact-wire uplift at the supports, relative to the static shape")
     figure.savefig(Path(path))
