@@ -53,6 +53,18 @@ def test_a_run_that_fails_past_the_track_end_keeps_its_evaluation_and_its_time_g
     assert time == [0.001 * n for n in range(len(time))]  # start + n·h, not a running sum
 
 
+def test_a_run_too_short_to_evaluate_still_has_its_plots(project_tree, tmp_path, capsys):
+    """0.3 s covers 21 m of the 240–360 m section: no statistics, but the force and uplift figures
+    of what was run (the low-pass line too: 300 samples are six periods of 20 Hz)."""
+    assert run(project_tree, tmp_path, "--stop-time", "0.3") == 0
+    assert "no EN 50318 evaluation" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["en50318"]["evaluated"] is False
+    for figure in ("contact_force.png", "support_uplift.png"):
+        assert figure in summary["files"]
+        assert (tmp_path / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_a_bad_pantograph_parameter_is_reported_with_its_reason(project_tree, tmp_path, capsys):
     """The Pantograph is instantiated first: its messages used to be filed under the Catenary."""
     assert run(project_tree, tmp_path, "--stop-time", "0.01", "--set", "Pantograph.head.mass_kg=-1") == 2

@@ -218,7 +218,7 @@ def run_scenario_command(args) -> int:
     try:
         report = run_scenario(args.scenario, out, overrides, stop_time=args.stop_time,
                               progress=not args.no_progress, settings=settings, overwrite=args.overwrite,
-                              notify=say)
+                              notify=say, short_run_plots=True)
     except (MasterError, KeyboardInterrupt) as err:
         summary = getattr(err, "run_summary", None)
         if summary is None:  # refused before the run (the output folder)

@@ -131,12 +131,14 @@ def result_warnings(scenario, results_csv: Path, overrides: dict) -> list[str]:
                              float(parameter_value(scenario, catenary, "geometry.system_height_m", overrides)))
 
 
-def evaluate(scenario, folder: OutputFolder, report: dict, overrides: dict) -> list[str]:
-    """Add the EN 50318 evaluation (and its plots) and the validity warnings of the results to
+def evaluate(scenario, folder: OutputFolder, report: dict, overrides: dict, *, short_run_plots: bool = False
+             ) -> list[str]:
+    """Add the EN 50318 evaluation, the plots and the validity warnings of the results to
     ``report``; return those warnings.
 
     A run that ended early (failed, or stopped by --stop-time) is evaluated if it covered the
-    analysed section; otherwise the report says why not.
+    analysed section; otherwise the report says why not, and its plots are written only if
+    ``short_run_plots`` (``pantocat run`` asks for them; a sweep of short runs does not).
     """
     from . import plots
 
@@ -152,20 +154,23 @@ def evaluate(scenario, folder: OutputFolder, report: dict, overrides: dict) -> l
     x0, x1 = analysed_section(evaluated.n_spans, evaluated.span_length_m)
     position_m = evaluated.history["position_m"]
     first_m, last_m = float(position_m.min()), float(position_m.max())
-    if first_m > x0 + SECTION_SLACK_M or last_m < x1 - SECTION_SLACK_M:
+    covered = first_m <= x0 + SECTION_SLACK_M and last_m >= x1 - SECTION_SLACK_M
+    if covered or (short_run_plots and len(evaluated.history) > 1):
+        folder.write("contact_force.png", lambda path: plots.plot_contact_force(evaluated, path, speed))
+        folder.write("support_uplift.png", lambda path: plots.plot_support_uplift(evaluated, path))
+    if not covered:
         report["en50318"] = {"evaluated": False,
                              "why": f"the run covered {first_m:.1f}–{last_m:.1f} m, not the whole analysed section "
                                     f"{x0:g}–{x1:g} m"}
         return notes
     report["en50318"] = verdicts(evaluated, speed)
-    folder.write("contact_force.png", lambda path: plots.plot_contact_force(evaluated, path, speed))
-    folder.write("support_uplift.png", lambda path: plots.plot_support_uplift(evaluated, path))
     return notes
 
 
 def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = None,
                  stop_time: float | None = None, progress: bool = True, settings: dict | None = None, *,
-                 overwrite: bool = False, notify: Callable[[str], None] | None = None) -> dict:
+                 overwrite: bool = False, notify: Callable[[str], None] | None = None,
+                 short_run_plots: bool = False) -> dict:
     """Run ``scenario_path`` with the master, writing results.csv, summary.json and plots to ``out_dir``.
 
     ``out_dir`` follows the output-folder policy (:mod:`pantocat.outputs`; ``overwrite``
@@ -180,7 +185,8 @@ def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = No
     summary as ``run_summary`` (a master error also the master's ``summary``). A run that
     failed after covering the analysed section is still evaluated.
     ``settings``: changes to the scenario's master settings (SSD annotation attribute
-    names, e.g. ``{"absoluteTolerance": 1e-8}``).
+    names, e.g. ``{"absoluteTolerance": 1e-8}``). ``short_run_plots``: the plots also of a run
+    that did not cover the analysed section.
     """
     overrides = dict(overrides or {})
     notify = notify or (lambda text: None)
@@ -201,12 +207,12 @@ def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = No
                 if err.summary is not None and err.summary.steps > 0:
                     _take_master_summary(report, err.summary)
                     stage = "evaluating what was computed"
-                    for warning in evaluate(scenario, folder, report, overrides):
+                    for warning in evaluate(scenario, folder, report, overrides, short_run_plots=short_run_plots):
                         notify(warning)
                 raise
             _take_master_summary(report, summary)
             stage = "evaluating and writing the results"
-            for warning in evaluate(scenario, folder, report, overrides):
+            for warning in evaluate(scenario, folder, report, overrides, short_run_plots=short_run_plots):
                 notify(warning)
         folder.finish("complete")
         return report

@@ -48,7 +48,6 @@ def plot_contact_force(result, path, speed) -> None:
     history = result.history
     x = history["position_m"].to_numpy()
     raw = history["contact_force_N"].to_numpy()
-    filtered = lowpass(raw, result.time_step_s)
     x0, x1 = analysed_section(result.n_spans, result.span_length_m)
 
     figure = new_figure()
@@ -57,7 +56,11 @@ def plot_contact_force(result, path, speed) -> None:
                  label=f"analysed section {x0:g}–{x1:g} m")
     _mark_supports(axes, result)
     axes.plot(x, raw, color="0.55", linewidth=0.5, label="raw")
-    axes.plot(x, filtered, color="tab:blue", linewidth=1.2, label=f"low-pass {CUTOFF_HZ:g} Hz")
+    # Shorter than one period of the cut-off, a record has no meaningful low-pass (and is too
+    # short for the forward-backward filter's padding).
+    if raw.size * result.time_step_s * CUTOFF_HZ > 1.0:
+        axes.plot(x, lowpass(raw, result.time_step_s), color="tab:blue", linewidth=1.2,
+                  label=f"low-pass {CUTOFF_HZ:g} Hz")
     axes.axhline(0.0, color="black", linewidth=0.6)
     axes.set_xlim(x[0], x[-1])
     axes.set_xlabel("pantograph position along the track [m] (grey lines: supports)")
