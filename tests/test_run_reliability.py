@@ -72,6 +72,19 @@ def test_a_bad_pantograph_parameter_is_reported_with_its_reason(project_tree, tm
     assert "component 'Pantograph'" in err and "'head.mass_kg' must be positive" in err
 
 
+@pytest.mark.parametrize("assignment, reason", [
+    ("Catenary.no_such_parameter=3", "component 'Catenary' (FMU '../fmus/Catenary.fmu') has no variable"),
+    ("Nowhere.x=3", "is not 'component.variable' of a known component"),
+])
+def test_a_bad_override_is_named_as_the_option_that_gave_it(project_tree, tmp_path, capsys, assignment, reason):
+    assert run(project_tree, tmp_path, "--stop-time", "0.01", "--set", assignment) == 2
+    err = one_line(capsys.readouterr().err)
+    name = assignment.partition("=")[0]
+    assert err.startswith(f"pantocat: error: --set {name}: ") and reason in err
+    assert "parameter_overrides" not in err
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "failed"
+
+
 def test_stop_time_inf_is_called_not_finite(project_tree, tmp_path, capsys):
     assert run(project_tree, tmp_path, "--stop-time", "inf") == 2
     assert "finite" in one_line(capsys.readouterr().err)

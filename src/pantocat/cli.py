@@ -154,6 +154,14 @@ def run_validate_en50318(args) -> int:
     return EXIT_DONE if report["pass"] is True else EXIT_NOT_PASSED
 
 
+def as_option(err: MasterError) -> str:
+    """The master's message, with an override named as the option that gave it (``--set NAME=…``)
+    rather than as the master's ``parameter_overrides`` argument."""
+    if isinstance(err, ScenarioError) and err.element == "parameter_overrides" and err.name:
+        return f"--set {err.name}: {err.reason}"
+    return str(err)
+
+
 def refused_before_stepping(err: MasterError) -> bool:
     """A scenario the master refused, or a run that failed before its first step: unusable input."""
     summary = getattr(err, "summary", None)
@@ -223,14 +231,16 @@ def run_scenario_command(args) -> int:
         summary = getattr(err, "run_summary", None)
         if summary is None:  # refused before the run (the output folder)
             raise
-        rows = "results so far" if summary.get("steps") else "what was done"
-        kept = f"; {rows} in {out} (summary.json: incomplete, {summary['status']})"
         if isinstance(err, KeyboardInterrupt):
-            say(f"pantocat: {summary['reason']}{kept}")
+            rows = "results so far" if summary.get("steps") else "what was done"
+            say(f"pantocat: {summary['reason']}; {rows} in {out} (summary.json: incomplete, interrupted)")
             return exit_status(err)
+        if refused_before_stepping(err):
+            say(f"pantocat: error: {as_option(err)} (recorded in {out / 'summary.json'})")
+            return EXIT_UNUSABLE_INPUT
         print_evaluation(summary)  # a run that failed after covering the analysed section has one
-        say(f"pantocat: error: {err}{kept}")
-        return EXIT_UNUSABLE_INPUT if refused_before_stepping(err) else EXIT_NOT_PASSED
+        say(f"pantocat: error: {err}; results so far in {out} (summary.json: incomplete, {summary['status']})")
+        return EXIT_NOT_PASSED
     iterations = report["iterations_per_step"]
     print(f"{report['steps']} steps to t = {report['end_time']:g} s in {report['wall_time_s']:.1f} s "
           f"(real-time factor {report['wall_time_s'] / max(report['end_time'] - report['start_time'], 1e-12):.2f}), "
