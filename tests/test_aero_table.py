@@ -175,15 +175,36 @@ def test_other_malformed_tables_are_refused(csv, tmp_path):
         read_table(tmp_path / "missing.csv")
 
 
-def test_the_local_monotone_cubic_is_scipys(table):
-    """Along the height the interpolator evaluates PchipInterpolator's cubic on four nodes: the same values."""
+def scipys_loads(table, knee_leading, air_speed, height):
+    """The module docstring's interpolation with scipy's interpolants built for the point (the reference)."""
     from scipy.interpolate import PchipInterpolator
 
+    if air_speed < 0.0:
+        knee_leading, air_speed = not knee_leading, -air_speed
+    speeds, heights = table.air_speeds_m_per_s, table.working_heights_m
+    speed = min(air_speed, speeds[-1])
+    at_speed = PchipInterpolator(speeds ** 2, table.loads[int(knee_leading)], axis=0)(speed ** 2)
+    loads = PchipInterpolator(heights, at_speed, axis=0)(np.clip(height, heights[0], heights[-1]))
+    return loads * (air_speed / speed) ** 2 if air_speed > speed else loads, np.abs(at_speed).max()
+
+
+def test_the_interpolation_is_scipys_monotone_cubic_at_random_points(table):
+    """Inside and outside the table, both directions and reversed flows, asked in random order (the
+    interpolator keeps the height nodes of the last speed): scipy's PchipInterpolator to 1e-13."""
+    rng = np.random.default_rng(13)
     interpolate = table.interpolator()
-    heights = table.working_heights_m
-    for v in (0.0, 10.0, 47.5, 80.0):
-        at_speed = interpolate._along_speed[1](v ** 2)
-        reference = PchipInterpolator(heights, at_speed, axis=0)
-        for h in np.concatenate([np.linspace(1.0, 2.4, 29), [1.0001, 2.3999]]):
-            got = np.array(list(interpolate(True, v, h).values()))
-            assert np.allclose(got, reference(h), rtol=1e-13, atol=1e-13 * np.abs(at_speed).max()), (v, h)
+    speeds = np.concatenate([rng.uniform(-100.0, 100.0, 150), rng.choice(table.air_speeds_m_per_s, 30), [160 / 3.6] * 20])
+    heights = np.concatenate([rng.uniform(0.8, 2.6, 100), rng.choice(table.working_heights_m, 50), rng.uniform(1.6, 1.8, 50)])
+    for v, h, leading in zip(rng.permutation(speeds), heights, rng.random(len(heights)) < 0.5):
+        got = np.array(interpolate.loads(bool(leading), float(v), float(h)))
+        reference, scale = scipys_loads(table, bool(leading), float(v), float(h))
+        assert np.allclose(got, reference, rtol=1e-13, atol=1e-13 * scale * max(1.0, (v / 80.0) ** 2)), (v, h, leading)
+
+
+def test_the_height_nodes_kept_for_a_speed_are_that_speeds(table):
+    """Points at alternating speeds and directions from one interpolator: exactly a fresh one's values."""
+    interpolate = table.interpolator()
+    for leading, v, h in [(True, 44.4, 1.7), (True, 44.4, 1.71), (False, 44.4, 1.71), (True, 30.0, 1.71),
+                          (True, -44.4, 1.71), (True, 44.4, 1.71), (True, 90.0, 2.5), (True, 44.4, 0.5)]:
+        assert interpolate.loads(leading, v, h) == table.interpolator().loads(leading, v, h), (leading, v, h)
+        assert interpolate(leading, v, h) == dict(zip(LOADS, interpolate.loads(leading, v, h)))

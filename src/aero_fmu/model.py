@@ -50,12 +50,14 @@ class AerodynamicModel:
     def __init__(self, table: ForceTable, p, log):
         self.table, self.p, self.log = table, p, log
         self.interpolate = table.interpolator()
+        self.knee_leading = bool(p["operation.knee_leading"])
         # the last point interpolated and its loads: a feedthrough FMU is asked for the same inputs'
         # loads when they are set (read before the step) and again by the step itself
         self._last_point = None
         density = p["operation.air_density_kg_per_m3"] / p["air.reference_density_kg_per_m3"]
         factor = {"x": p["operation.drag_factor"], "z": p["operation.lift_factor"], "m": p["operation.moment_factor"]}
-        self.scale = {name: density * factor["m" if name.endswith("moment_Nm") else name[-3]] for name in LOADS}
+        # each load's factor, in the order of LOADS
+        self.scale = tuple(density * factor["m" if name.endswith("moment_Nm") else name[-3]] for name in LOADS)
 
     @classmethod
     def from_parameters(cls, p, log, table_file: str | Path | None = None) -> "AerodynamicModel":
@@ -89,8 +91,8 @@ class AerodynamicModel:
                 f"the nearest edge value is used"))
         point = (air_speed, height)
         if self._last_point is None or self._last_point[0] != point:
-            loads = self.interpolate(self.p["operation.knee_leading"], air_speed, height)
-            self._last_point = (point, tuple(loads[name] * self.scale[name] for name in LOADS))
+            loads = self.interpolate.loads(self.knee_leading, air_speed, height)
+            self._last_point = (point, tuple(load * scale for load, scale in zip(loads, self.scale)))
         return AerodynamicLoad(*self._last_point[1], air_speed, t)
 
     # -- the protocol ---------------------------------------------------------------------------------
@@ -106,7 +108,7 @@ class AerodynamicModel:
         return self.load(inputs, t)
 
     def outputs(self, state: AerodynamicLoad) -> dict:
-        return {name: float(getattr(state, name)) for name in LOADS}
+        return dict(zip(LOADS, state))      # the state's first fields are the loads (in the order of LOADS)
 
     def describe(self, state: AerodynamicLoad) -> str:
         return (f"air loads at {state.air_speed_m_per_s:.3f} m/s: head {state.head_force_z_N:.3f} N up, "

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from bisect import bisect_right
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -222,41 +223,56 @@ def pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 class TableInterpolator:
     """Monotone cubic interpolation in the air speed squared, then in the working height (the module's
-    docstring). The height's monotone cubic is the same as ``PchipInterpolator``'s, evaluated on the four
-    nodes around the point only (its slopes at a node depend on the neighbouring nodes only), without
-    building an interpolant at every call."""
+    docstring), in two stages. At a speed (a run's train speed is constant) the loads at every height
+    node are ``PchipInterpolator``'s along v² (built once), and their node slopes along the height are
+    ``pchip_slopes``' (a node's slope depends on its neighbours only, so the slopes over the whole axis
+    are those of the four nodes around any point): both are kept for the last speed asked. A point at
+    that speed is then one cubic Hermite segment in plain floats, the arithmetic of the monotone cubic
+    on the four nodes around it, in the same order (the same values as scipy's to 1e-13)."""
 
     def __init__(self, table: ForceTable):
         self.table = table
         self.highest_speed_m_per_s = float(table.air_speeds_m_per_s[-1])
         # along the speed squared for each direction: (H, 9) at a speed
         self._along_speed = [PchipInterpolator(table.air_speeds_m_per_s ** 2, table.loads[d], axis=0) for d in (0, 1)]
+        self._heights = table.working_heights_m.tolist()
+        self._height_steps = np.diff(table.working_heights_m).tolist()
+        self._at_speed = None   # ((direction, speed), node loads (H rows of 9), node slopes along the height)
 
     def outside(self, air_speed_m_per_s: float, working_height_m: float) -> tuple[bool, bool]:
         """Whether the speed is beyond the table (the v² law is used) and whether the height is (clamped)."""
-        h = self.table.working_heights_m
-        return abs(air_speed_m_per_s) > self.highest_speed_m_per_s, not h[0] <= working_height_m <= h[-1]
+        return (abs(air_speed_m_per_s) > self.highest_speed_m_per_s,
+                not self._heights[0] <= working_height_m <= self._heights[-1])
 
-    def _along_height(self, values: np.ndarray, height: float) -> np.ndarray:
-        h = self.table.working_heights_m
-        j = min(max(int(np.searchsorted(h, height, side="right")) - 1, 0), len(h) - 2)
-        first, last = max(j - 1, 0), min(j + 2, len(h) - 1)
-        slopes = pchip_slopes(h[first:last + 1], values[first:last + 1])
-        k = j - first
-        step = h[j + 1] - h[j]
-        t = (height - h[j]) / step
-        y0, y1, d0, d1 = values[j], values[j + 1], slopes[k], slopes[k + 1]
-        return ((2 * t ** 3 - 3 * t ** 2 + 1) * y0 + (t ** 3 - 2 * t ** 2 + t) * step * d0
-                + (-2 * t ** 3 + 3 * t ** 2) * y1 + (t ** 3 - t ** 2) * step * d1)
+    def _height_nodes(self, direction: int, speed: float) -> tuple[list, list]:
+        """The loads at every height node at ``speed`` (in the table) and their slopes along the height."""
+        if self._at_speed is None or self._at_speed[0] != (direction, speed):
+            values = self._along_speed[direction](speed ** 2)
+            slopes = pchip_slopes(self.table.working_heights_m, values)
+            self._at_speed = ((direction, speed), values.tolist(), slopes.tolist())
+        return self._at_speed[1], self._at_speed[2]
 
-    def __call__(self, knee_leading: bool, air_speed_m_per_s: float, working_height_m: float) -> dict:
-        """The nine loads by name at a point."""
+    def loads(self, knee_leading: bool, air_speed_m_per_s: float, working_height_m: float) -> tuple[float, ...]:
+        """The nine loads at a point, in the order of ``LOADS``."""
         if air_speed_m_per_s < 0.0:          # the flow reverses
             knee_leading, air_speed_m_per_s = not knee_leading, -air_speed_m_per_s
         speed = min(air_speed_m_per_s, self.highest_speed_m_per_s)
-        h = self.table.working_heights_m
-        height = min(max(working_height_m, h[0]), h[-1])
-        values = self._along_height(self._along_speed[int(bool(knee_leading))](speed ** 2), height)
+        heights = self._heights
+        height = min(max(working_height_m, heights[0]), heights[-1])
+        values, slopes = self._height_nodes(int(bool(knee_leading)), speed)
+        j = min(max(bisect_right(heights, height) - 1, 0), len(heights) - 2)
+        step = self._height_steps[j]
+        t = (height - heights[j]) / step
+        # the cubic Hermite basis on the segment, the first-derivative terms scaled by its length
+        w0, w1 = 2 * t ** 3 - 3 * t ** 2 + 1, (t ** 3 - 2 * t ** 2 + t) * step
+        w2, w3 = -2 * t ** 3 + 3 * t ** 2, (t ** 3 - t ** 2) * step
+        loads = [w0 * y0 + w1 * d0 + w2 * y1 + w3 * d1
+                 for y0, d0, y1, d1 in zip(values[j], slopes[j], values[j + 1], slopes[j + 1])]
         if air_speed_m_per_s > speed:
-            values = values * (air_speed_m_per_s / speed) ** 2
-        return {name: float(v) for name, v in zip(LOADS, values)}
+            factor = (air_speed_m_per_s / speed) ** 2
+            loads = [value * factor for value in loads]
+        return tuple(loads)
+
+    def __call__(self, knee_leading: bool, air_speed_m_per_s: float, working_height_m: float) -> dict:
+        """The nine loads by name at a point."""
+        return dict(zip(LOADS, self.loads(knee_leading, air_speed_m_per_s, working_height_m)))
