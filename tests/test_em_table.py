@@ -51,6 +51,25 @@ def test_interpolation_against_the_direct_model_between_the_nodes(table, params,
     assert abs(frame - direct_frame) < 2e-3 * np.abs(table.frame_force_N_per_A2).max()  # steep at low heights
 
 
+def test_interpolation_is_scipys_bicubic_spline_at_random_points(table):
+    """FITPACK's evaluation in plain floats: RectBivariateSpline's values to 1e-13, clamped outside the grid."""
+    from scipy.interpolate import RectBivariateSpline
+
+    h, y = table.working_heights_m, table.lateral_positions_m
+    splines = [RectBivariateSpline(h, y, values, kx=3, ky=3, s=0)
+               for values in (table.force_N_per_A2, table.moment_Nm_per_A2, table.frame_force_N_per_A2)]
+    scales = [np.abs(values).max() for values in (table.force_N_per_A2, table.moment_Nm_per_A2, table.frame_force_N_per_A2)]
+    rng = np.random.default_rng(12)
+    interpolate = table.interpolator()
+    points = np.column_stack([np.concatenate([rng.uniform(0.9, 2.5, 200), rng.choice(h, 50)]),
+                              np.concatenate([rng.uniform(-0.5, 0.5, 200), rng.choice(y, 50)])])
+    for height, lateral in points:
+        got = interpolate(height, lateral)
+        inside = np.clip(height, h[0], h[-1]), np.clip(lateral, y[0], y[-1])
+        for value, spline, scale in zip(got, splines, scales):
+            assert value == pytest.approx(spline(*inside)[0, 0], rel=1e-13, abs=1e-13 * scale), (height, lateral)
+
+
 def _corrupt(table_file, tmp_path, row, replacement):
     lines = table_file.read_text().splitlines()
     index = next(i for i, line in enumerate(lines) if line.startswith("working_height_m")) + row

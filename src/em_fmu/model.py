@@ -44,6 +44,7 @@ class ElectromagneticModel:
     def __init__(self, table: ForceTable, p, log):
         self.table, self.p, self.log = table, p, log
         self.interpolate = table.interpolator()
+        self._rated_current_A = None if p["current.use_current_input"] else p["current.rated_current_A"]
         # the last point interpolated and its loads per A²: a feedthrough FMU is asked for the same
         # inputs' loads when they are set (read before the step) and again by the step itself
         self._last_point = None
@@ -59,8 +60,8 @@ class ElectromagneticModel:
         return cls(table, p, log)
 
     def current_A(self, inputs) -> float:
-        if not self.p["current.use_current_input"]:
-            return self.p["current.rated_current_A"]
+        if self._rated_current_A is not None:
+            return self._rated_current_A
         return finite_input(inputs, "train_current_A")
 
     def load(self, inputs, t: float, warn: bool = False) -> ElectromagneticLoad:
@@ -91,7 +92,7 @@ class ElectromagneticModel:
         return self.load(inputs, t)
 
     def outputs(self, state: ElectromagneticLoad) -> dict:
-        return {name: float(getattr(state, name)) for name in OUTPUTS}
+        return dict(zip(OUTPUTS, state))      # the state's first fields are the outputs (in the order of OUTPUTS)
 
     def describe(self, state: ElectromagneticLoad) -> str:
         return (f"electromagnetic load at {state.current_A:.1f} A: {state.head_force_N:.4f} N up on the head, "

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from bisect import bisect_right
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -193,8 +194,37 @@ def write_default_table(file) -> None:
     write_table(build_table(p), file, p)
 
 
+def _cubic_bspline_basis(knots: list[float], x: float) -> tuple[int, list[float]]:
+    """The index of the first of the four cubic B-splines on ``knots`` that are non-zero at ``x``
+    (within the knots' base interval) and their values there: FITPACK's ``fpbspl`` (de Boor's
+    recurrence, degree 1, 2, 3) written out in its order of operations, the interval found as
+    ``fpbisp`` finds it (the last one for x at the upper end).
+
+    >>> _cubic_bspline_basis([0.0] * 4 + [1.0] * 4, 0.5)   # one cubic piece: the Bernstein polynomials
+    (0, [0.125, 0.375, 0.375, 0.125])
+    """
+    interval = min(max(bisect_right(knots, x) - 1, 3), len(knots) - 5)
+    t0, t1, t2, t3, t4, t5 = knots[interval - 2:interval + 4]     # t2 <= x < t3 (t2 < t3)
+    f = 1.0 / (t3 - t2)
+    a0, a1 = 0.0 + f * (t3 - x), f * (x - t2)
+    f = a0 / (t3 - t1)
+    b0, b1 = 0.0 + f * (t3 - x), f * (x - t1)
+    f = a1 / (t4 - t2)
+    b1, b2 = b1 + f * (t4 - x), f * (x - t2)
+    f = b0 / (t3 - t0)
+    c0, c1 = 0.0 + f * (t3 - x), f * (x - t0)
+    f = b1 / (t4 - t1)
+    c1, c2 = c1 + f * (t4 - x), f * (x - t1)
+    f = b2 / (t5 - t2)
+    c2, c3 = c2 + f * (t5 - x), f * (x - t2)
+    return interval - 3, [c0, c1, c2, c3]
+
+
 class TableInterpolator:
-    """Bicubic interpolating splines of the three loads; outside the grid the nearest edge value
+    """Bicubic interpolating splines of the three loads (``RectBivariateSpline``, s = 0, fitted once),
+    evaluated at a point in plain floats with FITPACK's arithmetic (``bispev``: the four B-splines
+    along each axis, then the sum over the 4 x 4 coefficients in its order), the values of the
+    splines' own evaluation without its per-call overhead; outside the grid the nearest edge value
     (``clamped`` says whether a point was outside, for the model's warning)."""
 
     def __init__(self, table: ForceTable):
@@ -202,13 +232,27 @@ class TableInterpolator:
         h, y = table.working_heights_m, table.lateral_positions_m
         self._splines = [RectBivariateSpline(h, y, values, kx=3, ky=3, s=0) for values in
                          (table.force_N_per_A2, table.moment_Nm_per_A2, table.frame_force_N_per_A2)]
+        # one grid, degree and smoothing: the three splines have the same knots
+        self._height_knots, self._lateral_knots = (knots.tolist() for knots in self._splines[0].tck[:2])
+        columns = len(self._lateral_knots) - 4
+        self._coefficients = [spline.tck[2].reshape(-1, columns).tolist() for spline in self._splines]
+        self._height_range, self._lateral_range = (float(h[0]), float(h[-1])), (float(y[0]), float(y[-1]))
 
     def clamped(self, working_height_m: float, lateral_position_m: float) -> tuple[float, float, bool]:
-        h, y = self.table.working_heights_m, self.table.lateral_positions_m
-        hc, yc = min(max(working_height_m, h[0]), h[-1]), min(max(lateral_position_m, y[0]), y[-1])
+        (h0, h1), (y0, y1) = self._height_range, self._lateral_range
+        hc, yc = min(max(working_height_m, h0), h1), min(max(lateral_position_m, y0), y1)
         return hc, yc, (hc, yc) != (working_height_m, lateral_position_m)
 
     def __call__(self, working_height_m: float, lateral_position_m: float) -> PantographLoad:
         """The loads per A² at a point, clamped to the grid."""
         hc, yc, _ = self.clamped(working_height_m, lateral_position_m)
-        return PantographLoad(*(float(spline(hc, yc)[0, 0]) for spline in self._splines))
+        row, along_height = _cubic_bspline_basis(self._height_knots, hc)
+        column, (b0, b1, b2, b3) = _cubic_bspline_basis(self._lateral_knots, yc)
+        loads = []
+        for coefficients in self._coefficients:
+            total = 0.0     # bispev's sum: rows outer, (coefficient x height weight) x lateral weight
+            for a, line in zip(along_height, coefficients[row:row + 4]):
+                c0, c1, c2, c3 = line[column:column + 4]
+                total = total + c0 * a * b0 + c1 * a * b1 + c2 * a * b2 + c3 * a * b3
+            loads.append(total)
+        return PantographLoad(*loads)
