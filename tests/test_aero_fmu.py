@@ -13,7 +13,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from aero_fmu.model import AerodynamicModel
+from aero_fmu.model import INPUTS, AerodynamicModel
 from aero_fmu.parameters import default_parameters
 from aero_fmu.parts import LOADS
 from pantograph_fmu.vehicle_model import INPUTS as PANTOGRAPH_VEHICLE_INPUTS
@@ -21,7 +21,6 @@ from test_fmus import FMI_ERROR, Instance
 
 MODEL = "Aerodynamics"
 TABLE = "resources/python-bundle/aero_fmu/aerodynamics_table.csv"
-INPUTS = ("speed_m_per_s", "head_wind_speed_m_per_s", "working_height_m")
 H = 1e-3
 
 

@@ -74,10 +74,11 @@ class ElectromagneticModel:
                 f"at t = {t} s the working height {height} m or lateral position {lateral} m is outside the force "
                 f"table ({h[0]}-{h[-1]} m, {y[0]}-{y[-1]} m): the nearest edge value is used"))
         if self._last_point is None or self._last_point[0] != (height, lateral):
-            self._last_point = ((height, lateral), tuple(self.interpolate(height, lateral)))
-        per_A2 = self._last_point[1]
+            self._last_point = ((height, lateral), self.interpolate(height, lateral))
+        force, moment, frame = self._last_point[1]
         current = self.current_A(inputs)
-        return ElectromagneticLoad(*(value * current ** 2 for value in per_A2), current, t)
+        squared = current ** 2
+        return ElectromagneticLoad(force * squared, moment * squared, frame * squared, current, t)
 
     # -- the protocol ---------------------------------------------------------------------------------
     def initial_state(self, inputs, t: float) -> ElectromagneticLoad:

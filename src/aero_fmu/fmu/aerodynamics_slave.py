@@ -21,7 +21,14 @@ _fmislave = _slave_support()
 _pythonfmu = _fmislave.pythonfmu
 Input, Output, PARAMETERS = _fmislave.Input, _fmislave.Output, _fmislave.PARAMETERS
 
-_INPUTS = ("speed_m_per_s", "head_wind_speed_m_per_s", "working_height_m")
+_INPUTS = (
+    Input("speed_m_per_s", 160.0 / 3.6, "train speed (the PantographVehicle FMU's speed_m_per_s), forwards"),
+    Input("head_wind_speed_m_per_s", 0.0, "speed of the wind against the direction of travel, added to the train "
+                                          "speed (negative: a tail wind); 0 when not connected"),
+    Input("working_height_m", 1.7, "contact-strip height above the base frame's mounting plane (the "
+                                   "PantographVehicle FMU's working_height_m): sets the arms' angles"),
+)
+_INPUT_NAMES = tuple(variable.name for variable in _INPUTS)   # every load follows all three at once
 _BODIES = {"head": "the head (strips, horns, suspension boxes, head support)",
            "upper_arm": "the upper arm (and the upper guide rod beside it)",
            "lower_arm": "the lower arm (and the lower guide rod beside it)"}
@@ -30,12 +37,12 @@ _BODIES = {"head": "the head (strips, horns, suspension boxes, head support)",
 def _loads():
     for body, what in _BODIES.items():
         yield Output(f"{body}_force_x_N", f"air force on {what} at its centre of mass, along the pantograph's x axis "
-                                          "(lower-arm pivot towards the knee)", (PARAMETERS, *_INPUTS),
-                     feedthrough=_INPUTS)
+                                          "(lower-arm pivot towards the knee)", (PARAMETERS, *_INPUT_NAMES),
+                     feedthrough=_INPUT_NAMES)
         yield Output(f"{body}_force_z_N", f"air force on {what} at its centre of mass, upwards",
-                     (PARAMETERS, *_INPUTS), feedthrough=_INPUTS)
+                     (PARAMETERS, *_INPUT_NAMES), feedthrough=_INPUT_NAMES)
         yield Output(f"{body}_moment_Nm", f"air pitching moment on {what} about its centre of mass (x towards z "
-                                          "positive)", (PARAMETERS, *_INPUTS), feedthrough=_INPUTS)
+                                          "positive)", (PARAMETERS, *_INPUT_NAMES), feedthrough=_INPUT_NAMES)
 
 
 class Aerodynamics(_fmislave.ModelSlave):
@@ -51,11 +58,4 @@ class Aerodynamics(_fmislave.ModelSlave):
     PARAMETER_FILE = "aero_fmu/parameters.toml"
     MODEL = "aero_fmu.model:AerodynamicModel"
     MODEL_FILES = {"table_file": "aero_fmu/aerodynamics_table.csv"}
-    VARIABLES = (
-        Input("speed_m_per_s", 160.0 / 3.6, "train speed (the PantographVehicle FMU's speed_m_per_s), forwards"),
-        Input("head_wind_speed_m_per_s", 0.0, "speed of the wind against the direction of travel, added to the train "
-                                              "speed (negative: a tail wind); 0 when not connected"),
-        Input("working_height_m", 1.7, "contact-strip height above the base frame's mounting plane (the "
-                                                 "PantographVehicle FMU's working_height_m): sets the arms' angles"),
-        *_loads(),
-    )
+    VARIABLES = (*_INPUTS, *_loads())

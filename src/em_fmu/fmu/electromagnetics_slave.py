@@ -22,8 +22,20 @@ _fmislave = _slave_support()
 _pythonfmu = _fmislave.pythonfmu
 Input, Output, PARAMETERS = _fmislave.Input, _fmislave.Output, _fmislave.PARAMETERS
 
-# every output follows this step's inputs at once (a force table has no memory)
-_INPUTS = ("working_height_m", "lateral_position_m", "train_current_A")
+_INPUTS = (
+    Input("working_height_m",
+          lambda d: 0.5 * (d["table.lowest_working_height_m"] + d["table.highest_working_height_m"]),
+          "contact-strip height above the base frame's mounting plane (the pantograph-vehicle FMU's "
+          "working_height_m); outside the table's range the nearest edge value is used, with a warning once"),
+    Input("lateral_position_m", 0.0,
+          "lateral position of the contact point on the head, +y to the left of the direction of travel "
+          "(the catenary's lateral_position_m); clamped to the table like the height"),
+    Input("train_current_A", lambda d: d["current.rated_current_A"],
+          "the train current; used with current.use_current_input true, else current.rated_current_A "
+          "(the load goes with its square, so its sign does not matter)"),
+)
+# every output follows all of this step's inputs at once (a force table has no memory)
+_INPUT_NAMES = tuple(variable.name for variable in _INPUTS)
 
 
 class Electromagnetics(_fmislave.ModelSlave):
@@ -39,22 +51,13 @@ class Electromagnetics(_fmislave.ModelSlave):
     MODEL = "em_fmu.model:ElectromagneticModel"
     MODEL_FILES = {"table_file": "em_fmu/force_table.csv"}
     VARIABLES = (
-        Input("working_height_m",
-              lambda d: 0.5 * (d["table.lowest_working_height_m"] + d["table.highest_working_height_m"]),
-              "contact-strip height above the base frame's mounting plane (the pantograph-vehicle FMU's "
-              "working_height_m); outside the table's range the nearest edge value is used, with a warning once"),
-        Input("lateral_position_m", 0.0,
-              "lateral position of the contact point on the head, +y to the left of the direction of travel "
-              "(the catenary's lateral_position_m); clamped to the table like the height"),
-        Input("train_current_A", lambda d: d["current.rated_current_A"],
-              "the train current; used with current.use_current_input true, else current.rated_current_A "
-              "(the load goes with its square, so its sign does not matter)"),
+        *_INPUTS,
         Output("head_force_N", "vertical electromagnetic force on the head (its strips and carriers), up positive",
-               (PARAMETERS,), feedthrough=_INPUTS),
+               (PARAMETERS,), feedthrough=_INPUT_NAMES),
         Output("head_rolling_moment_Nm", "electromagnetic rolling moment on the head about the longitudinal "
                                          "axis, lifting its +y (left) side positive", (PARAMETERS,),
-               feedthrough=_INPUTS),
+               feedthrough=_INPUT_NAMES),
         Output("frame_force_N", "electromagnetic load on the frame (shunts, head support, arms) as the vertical "
                                 "force at the head support doing the same virtual work, up positive",
-               (PARAMETERS,), feedthrough=_INPUTS),
+               (PARAMETERS,), feedthrough=_INPUT_NAMES),
     )
