@@ -154,3 +154,19 @@ def test_a_pantograph_and_an_air_table_that_disagree_on_the_direction_of_travel_
         assert direction_warnings(scenario, both) == []
     with master.read_scenario(project_tree / "scenarios" / "multibody_160kmh.ssd") as scenario:
         assert direction_warnings(scenario, {"PantographVehicle.vehicle.pantograph_knee_leading": False}) == []
+
+
+def test_a_run_that_changes_what_a_force_table_was_built_from_is_warned_of(project_tree):
+    """The tables in the force-table FMUs hold the default pantograph's (and stagger's) loads."""
+    from pantocat.cosim import table_warnings
+    with master.read_scenario(project_tree / "scenarios" / "multidomain_160kmh.ssd") as scenario:
+        assert table_warnings(scenario, {}) == []
+        # friction does not move the linkage, the air or the current's path
+        assert table_warnings(scenario, {"PantographVehicle.friction.knee_Nm": 3.0}) == []
+        air, current = table_warnings(scenario, {"PantographVehicle.upper_arm.length_m": 1.7})
+        assert "in Aerodynamics" in air and "in Electromagnetics" in current
+        assert all("PantographVehicle.upper_arm.length_m = 1.7 (default 1.85)" in w for w in (air, current))
+        (current,) = table_warnings(scenario, {"Catenary.geometry.stagger_m": 0.3})
+        assert "in Electromagnetics" in current and "Catenary.geometry.stagger_m = 0.3 (default 0.2)" in current
+    with master.read_scenario(project_tree / "scenarios" / "multibody_160kmh.ssd") as scenario:
+        assert table_warnings(scenario, {"PantographVehicle.upper_arm.length_m": 1.7}) == []

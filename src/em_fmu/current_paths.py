@@ -31,7 +31,7 @@ from pantograph_fmu.multibody.pantograph import configuration, lower_arm_angle_f
 from pantograph_fmu.multibody.pantograph import default_parameters as multibody_parameters
 
 from .biot_savart import flux_density_T, piece_forces_N
-from .table import PantographLoad
+from .table import CATENARY_PARAMETERS, PantographLoad
 
 
 BODIES = ("wire", "contact", "head", "frame")
@@ -82,7 +82,8 @@ class CurrentPath:
         multibody = multibody if multibody is not None else multibody_parameters()
         catenary = catenary if catenary is not None else catenary_parameters()
         # the wire runs from +stagger to −stagger (or back) over one span
-        slope = em["contact_wire.stagger_slope_sign"] * 2 * catenary["geometry.stagger_m"] / catenary["geometry.span_length_m"]
+        stagger_m, span_length_m = (catenary[name] for name in CATENARY_PARAMETERS)
+        slope = em["contact_wire.stagger_slope_sign"] * 2 * stagger_m / span_length_m
         return cls(em, multibody, slope)
 
     def arm_points_m(self, working_height_m: float) -> dict:

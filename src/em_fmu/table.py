@@ -39,6 +39,11 @@ TITLE = "# em_fmu force table: electromagnetic load on the pantograph head per a
 
 # The parameters a table per A² does not depend on (how large the current is, where it comes from).
 NOT_IN_TABLE = ("current.rated_current_A", "current.use_current_input")
+# What a table depends on besides its own parameters, at their defaults when ``make fmus`` builds it:
+# the multibody pantograph's linkage (where the arms and the head carry the current) and the
+# catenary's stagger over a span (the angle the contact wire crosses the strip at).
+MULTIBODY_SECTIONS = ("base", "lower_arm", "upper_arm", "lower_guide_rod", "upper_guide_rod", "head_support", "head")
+CATENARY_PARAMETERS = ("geometry.stagger_m", "geometry.span_length_m")
 
 
 class TableError(ModelError, ValueError):

@@ -118,6 +118,44 @@ def direction_warnings(scenario, overrides: dict) -> list[str]:
             f"as if it ran the other way round; set both alike (--set)"]
 
 
+def table_warnings(scenario, overrides: dict) -> list[str]:
+    """A warning when a force-table FMU's table was built for another pantograph or catenary than the run's.
+
+    ``make fmus`` builds the aerodynamic and electromagnetic tables from the default multibody
+    pantograph (and, for the current's path, the default stagger), the same parameter files the
+    PantographVehicle and Catenary FMUs take their start values from; a run that changes one of
+    the values a table depends on gets the default pantograph's loads.
+    """
+    from aero_fmu.table import MULTIBODY_SECTIONS as AIR_SECTIONS
+    from em_fmu.table import CATENARY_PARAMETERS, MULTIBODY_SECTIONS as CURRENT_SECTIONS
+
+    pantograph = component_of_model(scenario, "PantographVehicle")
+    catenary = component_of_model(scenario, CATENARY_MODEL)
+    depends = {"Aerodynamics": [(pantograph, AIR_SECTIONS, ())],
+               "Electromagnetics": [(pantograph, CURRENT_SECTIONS, ()), (catenary, (), CATENARY_PARAMETERS)]}
+    warnings = []
+    for model, sources in depends.items():
+        table = component_of_model(scenario, model)
+        if table is None:
+            continue
+        changed = []
+        for source, sections, names in sources:
+            if source is None:
+                continue
+            for name, variable in source.variables.items():
+                if variable.causality != "parameter" or not (name.split(".", 1)[0] in sections or name in names):
+                    continue
+                value = parameter_value(scenario, source, name, overrides)
+                default = master.parse_value(variable.start, variable.type, name=name)
+                if value != default:
+                    changed.append(f"{source.name}.{name} = {value!r} (default {default!r})")
+        if changed:
+            warnings.append(f"warning: the force table in {table.name} was built (make fmus) with the default values "
+                            f"of what it depends on, but the run sets {', '.join(changed)}: its loads are those of "
+                            f"the default {'pantograph' if model == 'Aerodynamics' else 'pantograph and catenary'}")
+    return warnings
+
+
 def result_warnings(scenario, results_csv: Path, overrides: dict) -> list[str]:
     """Warnings for recorded results outside the catenary model's validity (see parameter_sets.validity_warnings)."""
     catenary = component_of_model(scenario, CATENARY_MODEL)
@@ -196,7 +234,8 @@ def run_scenario(scenario_path: Path, out_dir: Path, overrides: dict | None = No
     stage = "reading the scenario"
     try:
         with master.read_scenario(scenario_path) as scenario:
-            report["warnings"] = speed_warnings(scenario, overrides) + direction_warnings(scenario, overrides)
+            report["warnings"] = (speed_warnings(scenario, overrides) + direction_warnings(scenario, overrides)
+                                  + table_warnings(scenario, overrides))
             for warning in report["warnings"]:
                 notify(warning)
             folder.save()
