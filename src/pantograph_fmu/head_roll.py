@@ -28,8 +28,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from modelkit.integrators import GeneralizedAlpha
+from numba import njit
 
 # the roll's state as one plain array: angle [rad], rate [rad/s], acceleration [rad/s²], load [N m]
 ANGLE, RATE, ACCELERATION, LOAD = range(4)
@@ -54,8 +53,8 @@ class HeadRoll:
     def load_Nm(self, lateral_position_m: float, contact_force_N: float, rolling_moment_Nm: float,
                 base_roll_acceleration_rad_per_s2: float) -> float:
         """The right-hand side −y F + M − J β̈."""
-        return (-lateral_position_m * contact_force_N + rolling_moment_Nm
-                - self.inertia_kgm2 * base_roll_acceleration_rad_per_s2)
+        return roll_load_Nm(self.inertia_kgm2, lateral_position_m, contact_force_N, rolling_moment_Nm,
+                            base_roll_acceleration_rad_per_s2)
 
     def static_angle_rad(self, lateral_position_m: float, contact_force_N: float, rolling_moment_Nm: float) -> float:
         return self.load_Nm(lateral_position_m, contact_force_N, rolling_moment_Nm, 0.0) / self.stiffness_Nm_per_rad
@@ -63,23 +62,35 @@ class HeadRoll:
     def at_rest(self, load_Nm: float) -> np.ndarray:
         return np.array([load_Nm / self.stiffness_Nm_per_rad, 0.0, 0.0, load_Nm])
 
-    def spring_forces_N(self, roll: np.ndarray) -> tuple[float, float]:
-        """The change of the left and right spring-dampers' compression forces by the roll, ∓ (K/2 φ + C/2 φ̇) b
-        (their sum is the planar suspension's): their difference's moment about the centre balances the roll."""
-        change = (self.stiffness_Nm_per_rad * roll[ANGLE] + self.damping_Nms_per_rad * roll[RATE]) / (
-            2 * self.half_spacing_m)
-        return -float(change), float(change)
 
-    def step(self, scheme: GeneralizedAlpha, roll: np.ndarray, load_Nm: float) -> np.ndarray:
-        """The roll after one step of the scheme under ``load_Nm`` at its end (the old load is in ``roll``)."""
-        m, c, k = self.inertia_kgm2, self.damping_Nms_per_rad, self.stiffness_Nm_per_rad
-        d, v, a, old = roll
-        h, am, af, beta, gamma = scheme.h, scheme.alpha_m, scheme.alpha_f, scheme.beta, scheme.gamma
-        # modelkit.integrators.GeneralizedAlpha's predict, rhs and correct, for one coordinate
-        c_m, c_c, c_k = (1 - am) / (beta * h * h), (1 - af) * gamma / (beta * h), 1 - af
-        d_pred, v_pred = d + h * v + h * h * (0.5 - beta) * a, v + h * (1 - gamma) * a
-        r = (c_k * load_Nm + m * (c_m * d_pred - am * a) + af * (old - k * d)
-             + c * (c_c * d_pred - c_k * v_pred - af * v))
-        d1 = r / (c_m * m + c_c * c + c_k * k)
-        a1 = (d1 - d_pred) / (beta * h * h)
-        return np.array([d1, v_pred + gamma * h * a1, a1, load_Nm])
+@njit(cache=True)
+def roll_load_Nm(inertia_kgm2, lateral_position_m, contact_force_N, rolling_moment_Nm,
+                 base_roll_acceleration_rad_per_s2):
+    """−y F + M − J β̈ (``HeadRoll.load_Nm``; compiled for ``step_kernel``)."""
+    return -lateral_position_m * contact_force_N + rolling_moment_Nm - inertia_kgm2 * base_roll_acceleration_rad_per_s2
+
+
+@njit(cache=True, inline="always")
+def spring_force_change_N(stiffness_Nm_per_rad, damping_Nms_per_rad, half_spacing_m, roll):
+    """The change of the right spring-damper's compression force by the roll, (K/2 φ + C/2 φ̇) b, and
+    minus that of the left's (their sum is the planar suspension's): their difference's moment about the
+    centre balances the roll."""
+    return (stiffness_Nm_per_rad * roll[ANGLE] + damping_Nms_per_rad * roll[RATE]) / (2 * half_spacing_m)
+
+
+@njit(cache=True, inline="always")
+def roll_step(inertia_kgm2, damping_Nms_per_rad, stiffness_Nm_per_rad, h, alpha_m, alpha_f, beta, gamma, roll,
+              load_Nm, out):
+    """The roll (state array) after one step of the generalized-α scheme (h, α_m, α_f, β, γ) under
+    ``load_Nm`` at its end (the old load is in ``roll``), into ``out``: ``modelkit.integrators.
+    GeneralizedAlpha``'s predict, rhs and correct for one coordinate."""
+    m, c, k = inertia_kgm2, damping_Nms_per_rad, stiffness_Nm_per_rad
+    d, v, a, old = roll[ANGLE], roll[RATE], roll[ACCELERATION], roll[LOAD]
+    am, af = alpha_m, alpha_f
+    c_m, c_c, c_k = (1 - am) / (beta * h * h), (1 - af) * gamma / (beta * h), 1 - af
+    d_pred, v_pred = d + h * v + h * h * (0.5 - beta) * a, v + h * (1 - gamma) * a
+    r = (c_k * load_Nm + m * (c_m * d_pred - am * a) + af * (old - k * d)
+         + c * (c_c * d_pred - c_k * v_pred - af * v))
+    d1 = r / (c_m * m + c_c * c + c_k * k)
+    a1 = (d1 - d_pred) / (beta * h * h)
+    out[ANGLE], out[RATE], out[ACCELERATION], out[LOAD] = d1, v_pred + gamma * h * a1, a1, load_Nm

@@ -131,13 +131,15 @@ class Vehicle:
         with the car body. With the knee trailing, the pantograph's x and angles are
         the vehicle's mirrored.
         """
-        sign = 1.0 if self.knee_leading else -1.0
-        pitch = CAR_BODY + 1
+        pose, velocity = np.empty(3), np.empty(3)
+        _base_motion(np.asarray(q, float), np.asarray(v, float), self.roof_row, self.roof_height_m,
+                     self.knee_sign, pose, velocity)
+        return pose, velocity
 
-        def pose(x):
-            return np.array([-sign * self.roof_height_m * x[pitch], self.roof_row @ x, sign * x[pitch]])
-
-        return pose(q), pose(v)
+    @property
+    def knee_sign(self) -> float:
+        """+1 with the knee leading, −1 trailing: the pantograph's x and angles against the vehicle's."""
+        return 1.0 if self.knee_leading else -1.0
 
     def base_load_N(self, pantograph_load: np.ndarray) -> np.ndarray:
         """The generalized load (17,) on the vehicle of a load (Fx, Fz, M, M_roll) on the base frame: force
@@ -151,11 +153,8 @@ class Vehicle:
         >>> [round(float(x), 6) for x in load[:3]]                          # heave, pitch (x = 9.5 m), roll
         [-100.0, -950.0, 5.0]
         """
-        sign = 1.0 if self.knee_leading else -1.0
-        fx, fz, moment, roll_moment = pantograph_load
-        load = fz * self.roof_row
-        load[CAR_BODY + 1] += sign * (moment - self.roof_height_m * fx)
-        load[CAR_BODY + 2] += roll_moment
+        load = np.empty(COORDINATES)
+        _load_on_car_body(np.asarray(pantograph_load, float), self.roof_row, self.roof_height_m, self.knee_sign, load)
         return load
 
     def linear_stiffness_N_per_m(self) -> np.ndarray:
@@ -302,3 +301,24 @@ def _hertz_at(rows, q, rail_heights_m, static_deflection_m, hertz_G, force, stif
         pressed = max(compression, 0.0)
         force[w] = (pressed / hertz_G) ** 1.5
         stiffness[w] = 1.5 * np.sqrt(pressed) / hertz_G ** 1.5
+
+
+@njit(cache=True, boundscheck=False)
+def _base_motion(q, v, roof_row, roof_height_m, knee_sign, pose, velocity):
+    """``Vehicle.base_motion`` into ``pose`` and ``velocity`` (compiled for ``step_kernel`` too)."""
+    pitch = CAR_BODY + 1
+    for x, out in ((q, pose), (v, velocity)):
+        lift = 0.0
+        for i in range(roof_row.shape[0]):
+            lift += roof_row[i] * x[i]
+        out[0], out[1], out[2] = -knee_sign * roof_height_m * x[pitch], lift, knee_sign * x[pitch]
+
+
+@njit(cache=True, boundscheck=False)
+def _load_on_car_body(pantograph_load, roof_row, roof_height_m, knee_sign, load):
+    """``Vehicle.base_load_N`` into ``load`` (17,) (compiled for ``step_kernel`` too)."""
+    fx, fz, moment, roll_moment = pantograph_load[0], pantograph_load[1], pantograph_load[2], pantograph_load[3]
+    for i in range(roof_row.shape[0]):
+        load[i] = fz * roof_row[i]
+    load[CAR_BODY + 1] += knee_sign * (moment - roof_height_m * fx)
+    load[CAR_BODY + 2] += roll_moment

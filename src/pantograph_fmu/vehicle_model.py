@@ -42,6 +42,8 @@ rails), ``track.seed``.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
+from operator import itemgetter
 from typing import NamedTuple
 
 import numpy as np
@@ -50,12 +52,13 @@ from modelkit.errors import ModelError
 from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink, StepSizeCache
 
+from . import step_kernel as kernel
 from .head_roll import ANGLE, RATE, HeadRoll
 from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
-from .multibody.model import ground_load, spring_tensions
+from .multibody.model import ground_load
 from .multibody.pantograph import ELECTROMAGNETIC_INPUTS, LOADED_BODIES, Pantograph, build, static_characteristic
 from .track import TabulatedTrack, TrackProfile
-from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on, step as vehicle_step
+from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on
 
 STEPPERS_KEPT = 4
 # External loads on the pantograph (the force-table FMUs' outputs), the multibody system's input names:
@@ -66,27 +69,78 @@ LOAD_INPUTS = (*EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS)
 ROLL_INPUTS = ("lateral_position_m", "head_rolling_moment_Nm")
 INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS, *ROLL_INPUTS)
 BODY_ROLL = CAR_BODY + 2
-NO_LOAD = np.zeros(4)       # the base load the vehicle sees with vehicle.pantograph_reaction false
-WHEELS = 8
+WHEELS = kernel.WHEELS
 RAIL_SLOPE_STEP_M = 1e-3    # central difference of the rail profile (shortest wavelength 3 m: error ~ 1e-7)
+VEHICLE_TOLERANCE_M, VEHICLE_MAX_ITERATIONS = 1e-13, 30     # vehicle.step's defaults
+
+
+@lru_cache(maxsize=8)
+def _layout(sizes: tuple[int, int, int]) -> kernel.Layout:
+    return kernel.Layout(*sizes)
 
 
 class RunningPantographVehicle(NamedTuple):
-    """The pantograph's and the vehicle's motion at a time (vehicle None when switched off), and the
-    time the run started. A named tuple of values: a step makes a new one."""
-    pantograph: State
-    vehicle: VehicleState | None
-    rail_heights_m: np.ndarray | None   # under each wheel, at time_s (kept for the outputs)
-    contact_force_N: float          # the contact force the state was reached under (end of step)
-    lateral_position_m: float       # and the contact point's lateral position
-    lateral_velocity_m_per_s: float  # its mean rate over the step (the stagger's slope times the speed)
-    head_roll: np.ndarray           # the head's roll (head_roll.HeadRoll's state array)
-    base_load: np.ndarray           # the pantograph's load on the base (Fx, Fz, M, M_roll) less at_rest_load
-                                    # (the car body's over the next step with vehicle.pantograph_reaction)
-    at_rest_load: np.ndarray        # that load in the initial state
+    """The pantograph's and the vehicle's motion at a time, how it was reached, and its outputs, in one
+    array (``step_kernel.Layout``: a step is one compiled call that writes a new one), and the time the
+    run started. A named tuple of values: a step makes a new one. The parts by name are views into it."""
+    values: np.ndarray
+    sizes: tuple[int, int, int]     # the pantograph's coordinates, constraints and joints: the layout
+    vehicle_on: bool
     time_s: float
     start_time_s: float
     beyond_range_m: float = 0.0     # an initial state under a force outside the working range: see initial_state
+
+    def part(self, part: int) -> np.ndarray:
+        return self.values[_layout(self.sizes).slice(part)]
+
+    @property
+    def pantograph(self) -> State:
+        return State(self.time_s, *(self.part(k) for k in (kernel.Q, kernel.V, kernel.ACC, kernel.ALG, kernel.LAM,
+                                                            kernel.TAU)))
+
+    @property
+    def vehicle(self) -> VehicleState | None:
+        """None when switched off (vehicle.enabled false)."""
+        if not self.vehicle_on:
+            return None
+        return VehicleState(self.time_s, *(self.part(k) for k in (kernel.VEHICLE_Q, kernel.VEHICLE_V,
+                                                                   kernel.VEHICLE_A, kernel.VEHICLE_LOAD)))
+
+    @property
+    def rail_heights_m(self) -> np.ndarray | None:
+        """Under each wheel, at time_s (None without the vehicle)."""
+        return self.part(kernel.RAILS) if self.vehicle_on else None
+
+    @property
+    def contact_force_N(self) -> float:
+        """The contact force the state was reached under (end of step)."""
+        return float(self.part(kernel.FORCE)[0])
+
+    @property
+    def lateral_position_m(self) -> float:
+        """The contact point's lateral position the state was reached with."""
+        return float(self.part(kernel.LATERAL)[0])
+
+    @property
+    def lateral_velocity_m_per_s(self) -> float:
+        """Its mean rate over the step (the stagger's slope times the speed)."""
+        return float(self.part(kernel.LATERAL_RATE)[0])
+
+    @property
+    def head_roll(self) -> np.ndarray:
+        """The head's roll (head_roll's state array)."""
+        return self.part(kernel.ROLL)
+
+    @property
+    def base_load(self) -> np.ndarray:
+        """The pantograph's load on the base (Fx, Fz, M, M_roll) less at_rest_load (the car body's over the
+        next step with vehicle.pantograph_reaction)."""
+        return self.part(kernel.BASE_LOAD)
+
+    @property
+    def at_rest_load(self) -> np.ndarray:
+        """That load in the initial state."""
+        return self.part(kernel.AT_REST_LOAD)
 
 
 def _finite(inputs, name: str) -> float:
@@ -127,7 +181,8 @@ def _moving_with(q: np.ndarray, pose: np.ndarray, velocity: np.ndarray) -> np.nd
 
 
 class PantographVehicleModel:
-    """The pantograph (stepper with friction on or off), the vehicle and the track, steppers by step size."""
+    """The pantograph (stepper with friction on or off), the vehicle and the track, and the arrays of the
+    compiled step (``step_kernel``)."""
 
     def __init__(self, pantograph: Pantograph, vehicle: Vehicle, track: TrackProfile, p):
         self.p, self.pantograph, self.vehicle, self.track = p, pantograph, vehicle, track
@@ -153,9 +208,53 @@ class PantographVehicleModel:
         suspension = [i for i, name in enumerate(s.spring_names) if name.startswith("suspension_")]
         self.suspension = np.array(suspension, np.int64)
         self.nominal_height_m = p["drive.nominal_working_height_m"]
-        self._last_vehicle_step = None   # (state stepped from, h, result): a fixed-point iteration repeats it
-        self._last_base_motion = None
         self._range = {}   # external loads -> the static force and stiffness at the ends of the working range
+        self._compile_arrays()
+
+    def _compile_arrays(self) -> None:
+        """The compiled step's arguments that do not change from step to step, and its workspace."""
+        s, v, roll = self.pantograph.system, self.vehicle, self.roll
+        self.sizes = (s.coordinate_count, s.constraint_count, s.friction_count)
+        self.layout = _layout(self.sizes)
+        constants = np.zeros(kernel.CONSTANTS)
+        for index, value in ((kernel.SPEED_M_PER_S, self.speed_m_per_s), (kernel.START_POSITION_M, self.start_position_m),
+                             (kernel.WHEELSET_AHEAD_M, v.leading_wheelset_ahead_m),
+                             (kernel.STATIC_DEFLECTION_M, v.static_deflection_m), (kernel.HERTZ_G, v.hertz_G_m_per_N23),
+                             (kernel.STATIC_WHEEL_LOAD_N, v.static_wheel_load_N), (kernel.ROOF_HEIGHT_M, v.roof_height_m),
+                             (kernel.KNEE_SIGN, v.knee_sign), (kernel.ROLL_INERTIA, roll.inertia_kgm2),
+                             (kernel.ROLL_STIFFNESS, roll.stiffness_Nm_per_rad),
+                             (kernel.ROLL_DAMPING, roll.damping_Nms_per_rad),
+                             (kernel.ROLL_HALF_SPACING_M, roll.half_spacing_m),
+                             (kernel.NOMINAL_HEIGHT_M, self.nominal_height_m),
+                             (kernel.CONTACT_X_M, self.contact_offset[0]), (kernel.CONTACT_Z_M, self.contact_offset[1]),
+                             (kernel.CREEP, self.stepper.creep), (kernel.TOLERANCE_M, self.stepper.tolerance_m),
+                             (kernel.VEHICLE_TOLERANCE_M, VEHICLE_TOLERANCE_M),
+                             (kernel.TABLE_SPACING_M, self.rails.spacing_m)):
+            constants[index] = value
+        settings = np.zeros(kernel.SETTINGS, np.int64)
+        for index, value in ((kernel.HEAD_BODY, self.head_body), (kernel.LOWER_ARM, self.lower_arm),
+                             (kernel.UPPER_ARM, self.upper_arm), (kernel.CONTACT_INPUT, self._contact_input),
+                             (kernel.VEHICLE_ON, self.vehicle_enabled), (kernel.REACTION_ON, self.reaction_enabled),
+                             (kernel.MAX_ITERATIONS, self.stepper.max_iterations),
+                             (kernel.VEHICLE_MAX_ITERATIONS, VEHICLE_MAX_ITERATIONS)):
+            settings[index] = value
+        self.constants, self.settings = constants, settings
+        p = self.stepper.scheme
+        self.pantograph_scheme = np.array([p.alpha_m, p.alpha_f, p.beta, p.gamma])
+        self._model_arrays = (self.layout.offsets, constants, settings, self._input_template,
+                              self._load_inputs.astype(np.int64), self.from_outside, self.suspension, v.mass_kg,
+                              v.damping_Ns_per_m, v.stiffness_N_per_m, v.contact_rows, v.roof_row,
+                              v.wheel_rail.astype(np.int64), self.wheel_of_wheelset.astype(np.int64),
+                              np.ascontiguousarray(v.wheel_delay_m[::2]))
+        size = s.coordinate_count + s.constraint_count + len(self.stepper.friction_joints)   # the Newton system
+        # the first iteration matrix of the last step (its LU, pivots and sticking joints), for a repeat
+        self._first_factor = (np.empty((size, size)), np.empty(size, np.int64),
+                              np.empty(len(self.stepper.friction_joints), np.bool_))
+        self._last_step = None    # (start values, h, result values) of the last step made
+        self._inputs = itemgetter(*INPUTS)
+        self._spring_arrays = (s.spring_a, s.spring_b, s.spring_sa, s.spring_sb, s.spring_k, s.spring_c,
+                               s.spring_free_m, self.suspension)
+        self._output_slice = self.layout.slice(kernel.OUTPUT)
 
     @classmethod
     def from_parameters(cls, p, log) -> "PantographVehicleModel":
@@ -186,12 +285,7 @@ class PantographVehicleModel:
         """The base's pose and velocity (``Vehicle.base_motion``; at rest at 0 without the vehicle)."""
         if vehicle is None:
             return np.zeros(3), np.zeros(3)
-        last = self._last_base_motion
-        if last is not None and last[0] is vehicle:      # a step's and its outputs' (states are values)
-            return last[1]
-        motion = self.vehicle.base_motion(vehicle.q, vehicle.v)
-        self._last_base_motion = (vehicle, motion)
-        return motion
+        return self.vehicle.base_motion(vehicle.q, vehicle.v)
 
     def working_range_forces(self, u: np.ndarray):
         """(top, bottom) static contact force [N] at the ends of the working range under the external
@@ -226,26 +320,6 @@ class PantographVehicleModel:
         roll = self.roll
         return np.array([fx, fz, moment, roll.stiffness_Nm_per_rad * head_roll[ANGLE]
                          + roll.damping_Nms_per_rad * head_roll[RATE]])
-
-    def _vehicle_step(self, vehicle: VehicleState, base_load: np.ndarray, t: float, h: float,
-                      start_time_s: float):
-        """The vehicle one step on under the pantograph's ``base_load`` at the step's start, and the rails
-        under its wheels (it does not depend on the step's contact force, so a step repeated from the same
-        state, as a fixed-point iteration does, is the last one's: the same numbers)."""
-        if not self.reaction_enabled:
-            base_load = NO_LOAD
-        last = self._last_vehicle_step
-        if last is not None and last[0] is vehicle and last[1] == h and np.array_equal(last[2], base_load):
-            return last[3]
-        scheme = self.schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
-        rails = self.rail_heights_m(self.position_m(t + h, start_time_s))
-        load = self.vehicle.base_load_N(base_load) if self.reaction_enabled else None
-        try:
-            stepped = vehicle_step(self.vehicle, scheme, vehicle, rails, load)
-        except RuntimeError as err:
-            raise StepMayShrink(str(err)) from None
-        self._last_vehicle_step = (vehicle, h, base_load, (stepped, rails))
-        return stepped, rails
 
     @staticmethod
     def _body_roll(vehicle: VehicleState | None):
@@ -298,9 +372,22 @@ class PantographVehicleModel:
         state = self.stepper.initial_state(q, _moving_with(q, pose, velocity), u, time_s=t, base_pose=pose,
                                            base_velocity=velocity)
         roll = self.roll.at_rest(self.roll.load_Nm(lateral_m, held, moment_Nm, self._body_roll(vehicle)[2]))
-        at_rest_load = self._base_load(state, u, pose, roll)
-        return RunningPantographVehicle(state, vehicle, rails, float(force), lateral_m, 0.0, roll, np.zeros(4),
-                                        at_rest_load, t, t, float(beyond_m))
+        layout = self.layout
+        values = np.zeros(layout.size)
+        for part, value in ((kernel.Q, state.q), (kernel.V, state.v), (kernel.ACC, state.acceleration),
+                            (kernel.ALG, state.algorithmic_acceleration), (kernel.LAM, state.multipliers_N),
+                            (kernel.TAU, state.friction_torque_Nm), (kernel.ROLL, roll),
+                            (kernel.AT_REST_LOAD, self._base_load(state, u, pose, roll)),
+                            (kernel.FORCE, force), (kernel.LATERAL, lateral_m)):
+            values[layout.slice(part)] = value
+        if vehicle is not None:
+            for part, value in ((kernel.VEHICLE_Q, vehicle.q), (kernel.VEHICLE_V, vehicle.v),
+                                (kernel.VEHICLE_A, vehicle.a), (kernel.VEHICLE_LOAD, vehicle.contact_load_N),
+                                (kernel.RAILS, rails)):
+                values[layout.slice(part)] = value
+        kernel.fill_outputs(values, layout.offsets, self.constants, self.settings, t, t, float(beyond_m), pose,
+                            velocity, self.vehicle.contact_rows, *self._spring_arrays)
+        return RunningPantographVehicle(values, self.sizes, self.vehicle_enabled, t, t, float(beyond_m))
 
     def step(self, state: RunningPantographVehicle, inputs, t: float, h: float) -> RunningPantographVehicle:
         if state.beyond_range_m:
@@ -308,71 +395,45 @@ class PantographVehicleModel:
                              f"(contact_force_N, initial.contact_force_N): it would stand "
                              f"{abs(state.beyond_range_m):.3f} m {'above' if state.beyond_range_m > 0 else 'below'} "
                              f"its working range (working_range.*)")
-        force = _finite(inputs, "contact_force_N")
-        u, lateral_m, moment_Nm = self._pantograph_inputs(inputs, force)
-        vehicle, rails = (None, None) if state.vehicle is None else \
-            self._vehicle_step(state.vehicle, state.base_load, t, h, state.start_time_s)
-        pose, velocity = self.base_motion(vehicle)
-        try:
-            pantograph = self.stepper.step(state.pantograph, h, u, base_pose=pose, base_velocity=velocity)
-        except ConvergenceError as err:
-            raise StepMayShrink(str(err)) from None
+        values = np.array(self._inputs(inputs), float)
         scheme = self.schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
-        roll = self.roll.step(scheme, state.head_roll,
-                              self.roll.load_Nm(lateral_m, force, moment_Nm, self._body_roll(vehicle)[2]))
-        base_load = self._base_load(pantograph, u, pose, roll) - state.at_rest_load
-        return RunningPantographVehicle(pantograph, vehicle, rails, float(force), lateral_m,
-                                        (lateral_m - state.lateral_position_m) / h, roll, base_load,
-                                        state.at_rest_load, state.time_s + h, state.start_time_s)
-
-    def _suspension_force_N(self, q: np.ndarray, v: np.ndarray) -> float:
-        """The head suspension's total compression force (both spring-dampers: the planar chain's)."""
-        return -float(spring_tensions(self.pantograph.system, q, v, self.suspension).sum())
+        start, last = state.values, self._last_step
+        # a step repeated from the same state (a fixed-point iteration): the vehicle's part and the
+        # pantograph's first iteration matrix are the last step's
+        reuse = last is not None and last[0] is start and last[1] == h
+        self._last_step = None
+        new = np.empty(self.layout.size)
+        rails = self.rails
+        while True:
+            status = kernel.model_step(
+                start, values, t, h, scheme.h, scheme.alpha_m, scheme.alpha_f, scheme.beta, scheme.gamma,
+                self.pantograph_scheme, state.time_s + h, state.start_time_s, new, last[2] if reuse else start,
+                reuse, *self._model_arrays, rails.heights, rails.slopes, rails.first_node, *self._first_factor,
+                *self.stepper.system_arrays)
+            if status != kernel.TRACK_NOT_COVERED:
+                break
+            self.rail_heights_m(self.position_m(t + h, state.start_time_s))     # extends the table
+        if status > 0:
+            _finite(inputs, INPUTS[status - 1])
+        elif status == kernel.VEHICLE_FAILED:
+            raise StepMayShrink(f"vehicle step at t = {state.time_s:.6f} s did not converge")
+        elif status == kernel.PANTOGRAPH_FAILED:
+            raise StepMayShrink(f"step at t = {state.time_s:.6f} s did not converge in "
+                                f"{self.stepper.max_iterations} iterations")
+        self._last_step = (start, h, new)
+        return RunningPantographVehicle(new, self.sizes, self.vehicle_enabled, state.time_s + h, state.start_time_s)
 
     def _contact_point(self, q: np.ndarray, v: np.ndarray | None = None):
-        """Position (x, z) of the contact strip and its vertical velocity."""
-        b = 3 * self.head_body
-        angle = q[b + 2]
-        c, s = math.cos(angle), math.sin(angle)
-        arm_x = c * self.contact_offset[0] - s * self.contact_offset[1]
-        arm_z = s * self.contact_offset[0] + c * self.contact_offset[1]
-        position = (q[b] + arm_x, q[b + 1] + arm_z)
-        return position, (None if v is None else v[b + 1] + v[b + 2] * arm_x)
+        """Position (x, z) of the contact strip and its vertical velocity (``step_kernel.contact_point``)."""
+        x, z, rate = kernel.contact_point(q, q if v is None else v, self.head_body, self.contact_offset[0],
+                                          self.contact_offset[1])
+        return (x, z), (None if v is None else rate)
 
     def outputs(self, state: RunningPantographVehicle) -> dict:
-        m, vehicle = state.pantograph, state.vehicle
-        (x, z), dz = self._contact_point(m.q, m.v)
-        pose, velocity = self.base_motion(vehicle)
-        body_roll, body_roll_rate, _ = self._body_roll(vehicle)
-        y, roll = state.lateral_position_m, state.head_roll
-        # the strip under the wire: the head rolled on its springs and with the car body (small angles);
-        # the rate also has the contact point sliding along the tilted strip
-        rise = y * (roll[ANGLE] + body_roll)
-        rise_rate = y * (roll[RATE] + body_roll_rate) + state.lateral_velocity_m_per_s * (roll[ANGLE] + body_roll)
-        half = 0.5 * self._suspension_force_N(m.q, m.v)
-        left, right = self.roll.spring_forces_N(roll)
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        if vehicle is None:
-            wheel_forces = [self.vehicle.static_wheel_load_N] * WHEELS   # no vehicle dynamics: at rest
-        else:
-            forces, _ = self.vehicle.contact_forces_N(vehicle.q, state.rail_heights_m)
-            wheel_forces = forces.tolist()
-        z = z + state.beyond_range_m
-        load = state.base_load + state.at_rest_load
-        return {"head_height_m": float(z + rise - self.nominal_height_m),
-                "head_velocity_m_per_s": float(dz + rise_rate),
-                "pantograph_position_m": float(self.position_m(state.time_s, state.start_time_s)),
-                "speed_m_per_s": float(self.speed_m_per_s),
-                "working_height_m": float(-s * (x - pose[0]) + c * (z - pose[1])),  # (beyond_range_m: vertical)
-                "lower_arm_angle_rad": float(m.q[3 * self.lower_arm + 2]),
-                "upper_arm_angle_rad": float(m.q[3 * self.upper_arm + 2]),
-                "head_pitch_rad": float(m.q[3 * self.head_body + 2]),
-                "base_height_m": float(pose[1]), "base_velocity_m_per_s": float(velocity[1]),
-                "base_pitch_rad": float(pose[2]), "base_roll_rad": body_roll,
-                "head_roll_rad": float(roll[ANGLE]),
-                "suspension_force_left_N": half + left, "suspension_force_right_N": half + right,
-                "base_vertical_load_N": float(-load[1]), "base_pitching_moment_Nm": float(load[2]),
-                "wheel_rail_force_N": wheel_forces}
+        values = state.values[self._output_slice].tolist()
+        out = dict(zip(kernel.OUTPUTS, values))
+        out[kernel.WHEEL_OUTPUT] = values[len(kernel.OUTPUTS):]
+        return out
 
     def describe(self, state: RunningPantographVehicle) -> str:
         out = self.outputs(state)
@@ -381,7 +442,6 @@ class PantographVehicleModel:
                 f"{'on the track' if state.vehicle is not None else 'off (fixed base)'}")
 
     def state_from_fields(self, fields: list) -> RunningPantographVehicle:
-        """The state back from its serialised fields (dataclasses as dicts)."""
-        pantograph, vehicle, *rest = fields
-        return RunningPantographVehicle(State(**pantograph), None if vehicle is None else VehicleState(**vehicle),
-                                        *rest)
+        """The state back from its serialised fields."""
+        values, sizes, *rest = fields
+        return RunningPantographVehicle(np.asarray(values, float), tuple(sizes), *rest)

@@ -141,7 +141,7 @@ class Stepper:
         self.m = system.mass_diagonal
         s, joints = system, self.friction_joints
         # the kernel's system arguments, gathered once (a step's Python part is mostly argument passing)
-        self._system_arrays = (
+        self.system_arrays = (
             s.mass_diagonal, s.gravity_force, s.rev_a, s.rev_b, s.rev_sa, s.rev_sb, s.pri_a, s.pri_b, s.pri_sa,
             s.pri_sb, s.pri_normal, s.pri_angle_rad, s.driver_body, s.driver_s, s.driver_dir, s.spring_a,
             s.spring_b, s.spring_sa, s.spring_sb, s.spring_k, s.spring_c, s.spring_free_m, s.torsion_a,
@@ -240,7 +240,7 @@ class Stepper:
             state.friction_torque_Nm[joints], h, p.alpha_m, p.alpha_f, p.beta, p.gamma, inputs, targets,
             self._zero_pose if base_pose is None else np.asarray(base_pose, float),
             self._zero_pose if base_velocity is None else np.asarray(base_velocity, float),
-            *self._system_arrays, self.creep, self.tolerance_m, self.max_iterations)
+            *self.system_arrays, self.creep, self.tolerance_m, self.max_iterations)
         if iterations < 0:
             raise ConvergenceError(f"step at t = {state.time_s:.6f} s did not converge in "
                                    f"{self.max_iterations} iterations")

@@ -233,14 +233,45 @@ def lu_solve(lu, perm, b):
 
 @njit(cache=True, boundscheck=False)
 def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, beta, gamma, inputs, targets,
-                           ground, ground_v, mass, gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal,
-                           pri_angle, drv_body, drv_s, drv_dir, spring_a, spring_b, spring_sa, spring_sb, spring_k,
-                           spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
-                           force_body, force_s, force_dir, torque_a, torque_b, friction_joints, friction_Nm, friction_m, creep, tolerance, max_iterations):
+                           ground, ground_v, mass, gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb,
+                           pri_normal, pri_angle, drv_body, drv_s, drv_dir, spring_a, spring_b, spring_sa, spring_sb,
+                           spring_k, spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c, torsion_free,
+                           force_body, force_s, force_dir, torque_a, torque_b, friction_joints, friction_Nm, friction_m,
+                           creep, tolerance, max_iterations):
     """One index-3 generalized-α step with joint friction (see ``integrator`` for the equations).
 
     ``lam0`` are the reactions [N], ``tau0`` the friction torques of ``friction_joints``
-    [N·m]; ``ground``, ``ground_v`` the base's pose and velocity at the end of the step. Returns (q, v, q̈, a, λ, τ, iterations); iterations < 0 if it failed.
+    [N·m]; ``ground``, ``ground_v`` the base's pose and velocity at the end of the step. Returns (q, v, q̈, a, λ, τ,
+    iterations); iterations < 0 if it failed. (:func:`generalized_alpha_step_into` with new arrays.)
+    """
+    n, m, nr = q0.shape[0], lam0.shape[0], friction_joints.shape[0]
+    q1, v1, acc1, a1, lam, tau = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(m), np.empty(nr)
+    size = n + m + nr
+    iterations = generalized_alpha_step_into(
+        q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, beta, gamma, inputs, targets, ground, ground_v, mass,
+        gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa, pri_sb, pri_normal, pri_angle, drv_body, drv_s,
+        drv_dir, spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c, spring_free, torsion_a, torsion_b,
+        torsion_k, torsion_c, torsion_free, force_body, force_s, force_dir, torque_a, torque_b, friction_joints,
+        friction_Nm, friction_m, creep, tolerance, max_iterations, q1, v1, acc1, a1, lam, tau,
+        np.empty((size, size)), np.empty(size, np.int64), np.empty(nr, np.bool_), False)
+    return q1, v1, acc1, a1, lam, tau, iterations
+
+
+@njit(cache=True, boundscheck=False)
+def generalized_alpha_step_into(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, beta, gamma, inputs, targets,
+                                ground, ground_v, mass, gravity, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa,
+                                pri_sb, pri_normal, pri_angle, drv_body, drv_s, drv_dir, spring_a, spring_b, spring_sa,
+                                spring_sb, spring_k, spring_c, spring_free, torsion_a, torsion_b, torsion_k, torsion_c,
+                                torsion_free, force_body, force_s, force_dir, torque_a, torque_b, friction_joints,
+                                friction_Nm, friction_m, creep, tolerance, max_iterations, q1, v1, acc1, a1, lam_out,
+                                tau_out, first_lu, first_perm, first_sticking, reuse_first):
+    """:func:`generalized_alpha_step` writing (q, v, q̈, a, λ, τ) into ``q1`` … ``tau_out``; returns the iterations.
+
+    The first iteration matrix is built from the start of the step alone (state, step, scheme and the
+    base's motion; not the inputs), into ``first_lu``, ``first_perm`` (its LU) and ``first_sticking``
+    (the joints it has sticking). ``reuse_first`` true: they hold the factorisation of a step from the
+    same start with the same step and base motion (a fixed-point iteration's repeated step), which is
+    used instead of building it again -- the same numbers, so the same result bit for bit.
     """
     n = q0.shape[0]
     nb = n // 3
@@ -268,25 +299,41 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
     for k in range(nr):
         j = friction_joints[k]
         limit[k] = (friction_Nm[k] + friction_m[k] * np.sqrt(lam0[2 * j] ** 2 + lam0[2 * j + 1] ** 2)) / beta_p
-    q1 = q0 + h * v0 + (0.5 * h * h) * alg0
+    for i in range(n):
+        q1[i] = q0[i] + h * v0[i] + (0.5 * h * h) * alg0[i]
     lam = lam0 / beta_p
     tau = tau0 / beta_p
     r = np.empty(size)
     sticking = np.zeros(nr, np.bool_)
     factored = np.zeros(nr, np.bool_)
-    lu = np.empty((size, size))
-    perm = np.arange(size)
+    lu, perm = first_lu, first_perm      # the matrix in use: the first one until a rebuild
+    rebuilt = np.empty((0, 0))
     have_factor = False
     previous = np.inf
     change = np.inf
     iterations = -1
-    a1, v1, acc1, trial = np.empty(n), np.empty(n), np.empty(n), np.empty(nr)
+    trial = np.empty(nr)
     for iteration in range(max_iterations + 1):
-        # residual at the current iterate
-        for i in range(n):      # in place (the formulas after the loop, element by element)
+        # the iterate's rates (in place: the formulas after the loop, element by element)
+        for i in range(n):
             a1[i] = (q1[i] - q_pred[i]) / (beta * h * h)
             v1[i] = v_pred[i] + (gamma * h) * a1[i]
             acc1[i] = (1 - alpha_m) / (1 - alpha_f) * a1[i] + acc_known[i]
+        # the joints' friction law at the iterate; relative angular velocity: a joint on the ground turns
+        # against the base's rate
+        for k in range(nr):
+            omega = 0.0
+            omega += v1[w_b[k]] if w_b[k] >= 0 else ground_v[2]
+            omega -= v1[w_a[k]] if w_a[k] >= 0 else ground_v[2]
+            trial[k] = tau[k] - omega / gamma_p - creep_s * tau[k]
+            sticking[k] = abs(trial[k]) <= limit[k]
+        # converged: the last update small and no joint changed between sticking and slipping (the
+        # residual at this iterate is not needed)
+        if iteration > 0 and change <= tolerance and np.array_equal(sticking, factored):
+            iterations = iteration
+            break
+        if iteration == max_iterations:
+            break
         phi, jac, hdiag = constraint_terms(q1, ground, lam, targets, rev_a, rev_b, rev_sa, rev_sb, pri_a, pri_b, pri_sa,
                                            pri_sb, pri_normal, pri_angle, drv_body, drv_s, drv_dir)
         f, _, _ = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa, spring_sb,
@@ -299,27 +346,19 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
             for i in range(n):
                 r[i] += jac[c, i] * lam[c]
         for k in range(nr):
-            # relative angular velocity; a joint on the ground turns against the base's rate
-            omega = 0.0
             if w_b[k] >= 0:
-                omega += v1[w_b[k]]
                 r[w_b[k]] -= tau[k]
-            else:
-                omega += ground_v[2]
             if w_a[k] >= 0:
-                omega -= v1[w_a[k]]
                 r[w_a[k]] += tau[k]
-            else:
-                omega -= ground_v[2]
-            trial[k] = tau[k] - omega / gamma_p - creep_s * tau[k]
-            sticking[k] = abs(trial[k]) <= limit[k]
             r[n + m + k] = tau[k] - min(max(trial[k], -limit[k]), limit[k])
-        if iteration > 0 and change <= tolerance and np.array_equal(sticking, factored):
-            iterations = iteration
-            break
-        if iteration == max_iterations:
-            break
-        if not have_factor or not np.array_equal(sticking, factored):
+        if iteration == 0 and reuse_first and np.array_equal(sticking, first_sticking):
+            factored[:] = sticking
+            have_factor = True
+        elif not have_factor or not np.array_equal(sticking, factored):
+            if iteration > 0 and rebuilt.shape[0] == 0:
+                rebuilt = np.empty((size, size))   # keep the first factorisation for a repeated step
+            if iteration > 0:
+                lu = rebuilt
             # the tangents only here: the residuals need the force alone
             _, kt, ct = force_terms(q1, v1, ground, ground_v, inputs, gravity, spring_a, spring_b, spring_sa,
                                     spring_sb, spring_k, spring_c, spring_free, torsion_a, torsion_b, torsion_k,
@@ -347,7 +386,11 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
                     lu[row, col] = creep_s
                 else:
                     lu[row, col] = 1.0
-            perm = lu_factor(lu)
+            if iteration > 0:
+                perm = lu_factor(lu)
+            else:
+                first_perm[:] = lu_factor(lu)
+                first_sticking[:] = sticking
             factored[:] = sticking
             have_factor = True
         dx = lu_solve(lu, perm, r)
@@ -362,10 +405,15 @@ def generalized_alpha_step(q0, v0, acc0, alg0, lam0, tau0, h, alpha_m, alpha_f, 
         if change > 0.25 * previous:       # slow: rebuild the matrix at the next iterate
             have_factor = False
         previous = change
-    a1 = (q1 - q_pred) / (beta * h * h)
-    v1 = v_pred + (gamma * h) * a1
-    acc1 = (1 - alpha_m) / (1 - alpha_f) * a1 + acc_known
-    return q1, v1, acc1, a1, lam * beta_p, tau * beta_p, iterations
+    for i in range(n):
+        a1[i] = (q1[i] - q_pred[i]) / (beta * h * h)
+        v1[i] = v_pred[i] + (gamma * h) * a1[i]
+        acc1[i] = (1 - alpha_m) / (1 - alpha_f) * a1[i] + acc_known[i]
+    for c in range(m):
+        lam_out[c] = lam[c] * beta_p
+    for k in range(nr):
+        tau_out[k] = tau[k] * beta_p
+    return iterations
 
 
 @njit(cache=True, boundscheck=False)
