@@ -56,17 +56,19 @@ from . import step_kernel as kernel
 from .head_roll import ANGLE, RATE, HeadRoll
 from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
 from .multibody.model import ground_load
-from .multibody.pantograph import ELECTROMAGNETIC_INPUTS, LOADED_BODIES, Pantograph, build, static_characteristic
+from .multibody.loads import ELECTROMAGNETIC_INPUTS, EXTERNAL_INPUTS as EXTERNAL_LOADS, ROLLING_MOMENT_INPUT
+from .multibody.pantograph import Pantograph, build, static_characteristic
 from .track import TabulatedTrack, TrackProfile
 from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on
 
 STEPPERS_KEPT = 4
-# External loads on the pantograph (the force-table FMUs' outputs), the multibody system's input names:
-# x along the pantograph's x axis (from the lower-arm pivot towards the knee), z upwards, at the centre of mass.
-EXTERNAL_INPUTS = tuple(f"{body}_{kind}" for body in LOADED_BODIES for kind in ("force_x_N", "force_z_N", "moment_Nm"))
+# External loads on the pantograph (the force-table FMUs' outputs), the multibody system's input names
+# (``multibody.loads``): x along the pantograph's x axis (from the lower-arm pivot towards the knee), z upwards,
+# at the centre of mass.
+EXTERNAL_INPUTS = tuple(EXTERNAL_LOADS)
 LOAD_INPUTS = (*EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS)
 # The head's roll coordinate's inputs (out of the chain's plane).
-ROLL_INPUTS = ("lateral_position_m", "head_rolling_moment_Nm")
+ROLL_INPUTS = ("lateral_position_m", ROLLING_MOMENT_INPUT)
 INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS, *ROLL_INPUTS)
 BODY_ROLL = CAR_BODY + 2
 WHEELS = kernel.WHEELS

@@ -12,6 +12,8 @@ file a second time on every instantiation, in the namespace of the first import.
 """
 
 
+import importlib
+
 BUNDLE_ID = None         # set by pantocat.fmubuild in the FMU's copy of this file
 PANTOCAT_VERSION = None  # likewise
 
@@ -22,28 +24,12 @@ _fmislave = _slave_support()
 _pythonfmu = _fmislave.pythonfmu
 Input, Output, PARAMETERS = _fmislave.Input, _fmislave.Output, _fmislave.PARAMETERS
 
-_BODIES = {"head": "the head (collector strips)", "upper_arm": "the upper arm", "lower_arm": "the lower arm"}
-# the force-table FMUs' loads, at each body's centre of mass (names as the multibody system's inputs)
-_EXTERNAL = {}
-for _body, _what in _BODIES.items():
-    _EXTERNAL[f"{_body}_force_x_N"] = (f"external longitudinal force on {_what} at its centre of mass, along the "
-                                       "pantograph's x axis (lower-arm pivot towards the knee: the direction of "
-                                       "travel with vehicle.pantograph_knee_leading)")
-    _EXTERNAL[f"{_body}_force_z_N"] = f"external vertical force on {_what} at its centre of mass, upwards"
-    _EXTERNAL[f"{_body}_moment_Nm"] = (f"external pitching moment on {_what} (about the lateral axis, x towards "
-                                       "z positive)")
-# the electromagnetic FMU's loads (inputs of their own: the aerodynamic FMU's outputs feed the ones above)
-_EXTERNAL["head_electromagnetic_force_N"] = ("electromagnetic vertical force on the head (the electromagnetic "
-                                             "FMU's head_force_N), upwards, at its centre of mass")
-_EXTERNAL["frame_electromagnetic_force_N"] = ("electromagnetic load on the frame as the vertical force at the head "
-                                              "support, upwards, at the upper arm's head pivot E (the "
-                                              "electromagnetic FMU's frame_force_N: the same virtual work)")
-_EXTERNAL["head_rolling_moment_Nm"] = ("external rolling moment on the head, about the longitudinal axis (+x), "
-                                       "lifting the left (+y) side; it turns the head on its left and right springs")
+# the loads' inputs, named and described by the model's package (plain data: no numpy imported here)
+_LOADS = importlib.import_module(f"_pantocat_bundle_{BUNDLE_ID}.pantograph_fmu.multibody.loads").DESCRIPTIONS
 
 # what the initial state (at rest) depends on: every parameter, the contact force input, the contact point's
 # lateral position and the loads
-STATIC = (PARAMETERS, "contact_force_N", "lateral_position_m", *_EXTERNAL)
+STATIC = (PARAMETERS, "contact_force_N", "lateral_position_m", *_LOADS)
 _WHEELS = ("leading wheelset, left", "leading wheelset, right", "second wheelset, left", "second wheelset, right",
            "third wheelset, left", "third wheelset, right", "trailing wheelset, left", "trailing wheelset, right")
 
@@ -68,7 +54,7 @@ class PantographVehicle(_fmislave.ModelSlave):
               "lateral position of the contact point on the head, +y to the left (the catenary's "
               "lateral_position_m), at the END of the step: the contact force's lever on the head's left and "
               "right springs (the head rolls), and where the strip height head_height_m is taken"),
-        *(Input(name, 0.0, text + ", at the END of the step (0 when not connected)") for name, text in _EXTERNAL.items()),
+        *(Input(name, 0.0, text + ", at the END of the step (0 when not connected)") for name, text in _LOADS.items()),
         Output("head_height_m", "contact-strip height at the contact point (lateral_position_m, the head rolled), "
                                 "upwards from the nominal contact-wire height (the base frame's mounting plane at "
                                 "rest lies drive.nominal_working_height_m below it)", STATIC),

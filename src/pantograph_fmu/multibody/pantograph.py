@@ -31,6 +31,7 @@ from scipy.optimize import brentq
 
 from modelkit.parameters import ParameterSet
 from pantograph_fmu.multibody.integrator import static_equilibrium
+from pantograph_fmu.multibody.loads import LOADED_BODIES
 from pantograph_fmu.multibody.model import (
     GRAVITY_M_PER_S2, Body, PointDriver, PointForce, PrismaticJoint, RevoluteJoint, SpringDamper, System, Torque, TorsionSpring, applied_force,
     compile_system, constraint_jacobian, point_positions)
@@ -47,9 +48,6 @@ JOINTS = {
     "upper_rod_lower": ("lower_arm", "upper_guide_rod"),
     "upper_rod_head": ("head_support", "upper_guide_rod"),
 }
-LOADED_BODIES = ("head", "upper_arm", "lower_arm")      # the bodies with external force inputs
-# the electromagnetic FMU's loads (vertical, upwards): on the head at its centre of mass, on the frame at E
-ELECTROMAGNETIC_INPUTS = ("head_electromagnetic_force_N", "frame_electromagnetic_force_N")
 
 
 def default_parameters() -> ParameterSet:
