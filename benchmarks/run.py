@@ -26,11 +26,13 @@ Sections:
    master's iterations per step. Hard target: whole-run ratio <= 1.5.
 6. The pantograph–vehicle model alone (``pantograph_fmu.vehicle_model``, everything on:
    friction, vehicle with the pantograph's reaction, irregular track, the head's roll under a
-   moving stagger): the cost of one 1 ms step and of its parts (pantograph, vehicle, the
-   tabulated track against the harmonic sum it replaces, head roll and base load, outputs),
-   and of a step repeated from the same state (what a fixed-point iteration does), and the
-   step against section 1's cost per step (the catenary's, with the EN 50318 pantograph).
-   Aims: <= 50 us per step, at most a third of the catenary's step (reported, not enforced).
+   moving stagger): the cost of one 1 ms step (one compiled call, ``pantograph_fmu.step_kernel``)
+   and of its parts each called on its own (pantograph, vehicle, the tabulated track against
+   the harmonic sum it replaces, the outputs' dict), the rest of the step (roll, base load,
+   outputs, the Python around the call), and a step repeated from the same state (what a
+   fixed-point iteration does), and the step against section 1's cost per step (the
+   catenary's, with the EN 50318 pantograph). Aims: <= 50 us per step, at most a third of the
+   catenary's step (reported, not enforced).
 7. ``scenarios/multibody_160kmh.ssd`` (600 m at 160 km/h through the master): its
    real-time factor beside the EN 50318 co-simulation's of section 5, and the model's
    step against the co-simulation's cost per step (aim: at most a third of the
@@ -56,6 +58,7 @@ SINGLE_THREAD = {name: "1" for name in
                  ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 os.environ.update(SINGLE_THREAD)
 
+import inspect  # noqa: E402
 import platform  # noqa: E402
 import resource  # noqa: E402
 import statistics  # noqa: E402
@@ -501,12 +504,16 @@ MULTIBODY_SCENARIO = os.path.join(os.path.dirname(SCENARIO), "multibody_160kmh.s
 
 def measure_multibody_model():
     """Median over BATCHES runs of MULTIBODY_STEPS steps under a varying contact force, and the parts."""
+    import itertools
+
+    from pantograph_fmu import step_kernel
     from pantograph_fmu.multibody.pantograph import default_parameters
     from pantograph_fmu.vehicle import step as vehicle_step
     from pantograph_fmu.vehicle_model import INPUTS, PantographVehicleModel
     from modelkit.integrators import GeneralizedAlpha
 
     model = PantographVehicleModel.from_parameters(default_parameters(), log=None)
+    _same_arguments = _same_arguments_kernel()
     h = 1e-3
     loads = [{**dict.fromkeys(INPUTS, 0.0), "contact_force_N": 110.0 + 10.0 * np.sin(0.01 * i),
               "lateral_position_m": 0.2 * np.sin(0.005 * i)} for i in range(MULTIBODY_STEPS)]
@@ -530,27 +537,39 @@ def measure_multibody_model():
     pose, velocity = model.base_motion(state.vehicle)
     rails = model.rail_heights_m(model.position_m(state.time_s, state.start_time_s))
     wheelsets = 100.0 + model.vehicle.leading_wheelset_ahead_m - model.vehicle.wheel_delay_m[::2]
+    # two states in turns: each step is from another state than the last (a repeat reuses its vehicle part)
+    starts = itertools.cycle((state, model.step(state, loads[1], state.time_s, h)))
 
-    def roll_and_base_load():
-        roll = model.roll.step(scheme, state.head_roll, model.roll.load_Nm(0.2, 110.0, 0.0, 0.0))
-        return model._base_load(state.pantograph, u, pose, roll)
+    def fresh_step():
+        start = next(starts)
+        return model.step(start, loads[0], start.time_s, h)
 
-    return {
-        "step_s": statistics.median(per_step),
-        "pantograph_s": median_seconds_per_call(
-            lambda: model.stepper.step(state.pantograph, h, u, base_pose=pose, base_velocity=velocity)),
-        "vehicle_s": median_seconds_per_call(lambda: vehicle_step(model.vehicle, scheme, state.vehicle, rails)),
-        "track_s": median_seconds_per_call(lambda: model.rail_heights_m(100.0)),
-        "harmonic_sum_s": median_seconds_per_call(lambda: model.track.heights_m(wheelsets)),
-        "roll_s": median_seconds_per_call(roll_and_base_load),
-        "outputs_s": median_seconds_per_call(lambda: model.outputs(state)),
-        "repeated_s": median_seconds_per_call(lambda: model.step(state, loads[0], state.time_s, h)),
-    }
+    arguments = model.kernel_arguments(state, loads[0], state.time_s, h)
+    parts = interleaved_medians({      # in turns: a burst of load falls on every part alike
+        "fresh_s": fresh_step,
+        "kernel_s": lambda: step_kernel.model_step(*arguments),
+        "arguments_s": lambda: _same_arguments(*arguments),
+        "repeated_s": lambda: model.step(state, loads[0], state.time_s, h),
+        "pantograph_s": lambda: model.stepper.step(state.pantograph, h, u, base_pose=pose, base_velocity=velocity),
+        "vehicle_s": lambda: vehicle_step(model.vehicle, scheme, state.vehicle, rails),
+        "track_s": lambda: model.rail_heights_m(100.0),
+        "harmonic_sum_s": lambda: model.track.heights_m(wheelsets),
+        "outputs_s": lambda: model.outputs(state)})
+    return {"step_s": statistics.median(per_step), **parts}
+
+
+def _same_arguments_kernel():
+    """A compiled function of step_kernel.model_step's arguments that does nothing: the cost of passing them."""
+    from pantograph_fmu import step_kernel
+    names = ", ".join(inspect.signature(step_kernel.model_step.py_func).parameters)
+    namespace = {}
+    exec(f"def same_arguments({names}):\n    return 0", namespace)
+    return numba.njit(namespace["same_arguments"])
 
 
 def print_multibody_model(m, run):
     section(f"6. Pantograph-vehicle model alone, everything on, 1 ms steps (median of {BATCHES} runs of "
-            f"{MULTIBODY_STEPS} steps)")
+            f"{MULTIBODY_STEPS} steps; the parts: {BATCHES} batches of {CALLS_PER_BATCH} calls, in turns)")
     us = {k: v * 1e6 for k, v in m.items()}
     share = us["step_s"] / run["us_per_step"]
     table([("one step with outputs", f"{us['step_s']:8.1f} us   aim <= {MULTIBODY_AIM_US:g} us: "
@@ -558,13 +577,22 @@ def print_multibody_model(m, run):
            ("  against the catenary's step", f"{share:8.2f}     (section 1's cost per step, "
                                              f"{run['us_per_step']:.0f} us; aim <= {MULTIBODY_CATENARY_SHARE_AIM:.2f}: "
                                              f"{'reached' if share <= MULTIBODY_CATENARY_SHARE_AIM else 'not reached'})"),
-           ("  pantograph (multibody, friction)", f"{us['pantograph_s']:8.1f} us"),
-           ("  vehicle (HHT, Newton on the contacts)", f"{us['vehicle_s']:8.1f} us"),
-           ("  track heights at the wheelsets", f"{us['track_s']:8.1f} us   (tabulated; the harmonic sum it "
-                                                f"replaces: {us['harmonic_sum_s']:.1f} us)"),
-           ("  head roll and base load", f"{us['roll_s']:8.1f} us"),
-           ("  outputs", f"{us['outputs_s']:8.1f} us"),
-           ("a step repeated from the same state", f"{us['repeated_s']:8.1f} us   (the vehicle's step reused)")])
+           ("one step from a state of the run", f"{us['fresh_s']:8.1f} us"),
+           ("  the compiled call (step_kernel)", f"{us['kernel_s']:8.1f} us   (vehicle, pantograph, roll, base "
+                                                 "load, outputs)"),
+           ("    of which passing its arguments", f"{us['arguments_s']:8.1f} us   (a compiled function of the same "
+                                                  "arguments that does nothing)"),
+           ("  the Python around it", f"{us['fresh_s'] - us['kernel_s']:8.1f} us   (inputs, the call's arguments, "
+                                      "the state)"),
+           ("a step repeated from the same state", f"{us['repeated_s']:8.1f} us   (the vehicle's part and the "
+                                                   "pantograph's first LU reused)"),
+           ("the pantograph's step alone", f"{us['pantograph_s']:8.1f} us   (multibody.integrator.Stepper.step, "
+                                           "its own call and State)"),
+           ("the vehicle's step alone", f"{us['vehicle_s']:8.1f} us   (vehicle.step, its own call and "
+                                        "VehicleState)"),
+           ("track heights at the wheelsets", f"{us['track_s']:8.1f} us   (tabulated, from Python; the "
+                                              f"harmonic sum it replaces: {us['harmonic_sum_s']:.1f} us)"),
+           ("outputs (the dict from the state)", f"{us['outputs_s']:8.1f} us")])
 
 
 # -- 7. the multibody scenario -------------------------------------------------------------------

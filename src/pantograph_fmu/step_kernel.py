@@ -57,6 +57,7 @@ BODY_ROLL = CAR_BODY + 2
  SETTINGS) = range(9)
 # what a step returns besides 0 (done) and the index + 1 of an input that is not a finite number
 VEHICLE_FAILED, PANTOGRAPH_FAILED, TRACK_NOT_COVERED = -1, -2, -3
+NEW_STATE_ARGUMENT = 12     # model_step's argument x, the new state
 
 
 class Layout:

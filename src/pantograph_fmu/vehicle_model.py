@@ -397,24 +397,18 @@ class PantographVehicleModel:
                              f"(contact_force_N, initial.contact_force_N): it would stand "
                              f"{abs(state.beyond_range_m):.3f} m {'above' if state.beyond_range_m > 0 else 'below'} "
                              f"its working range (working_range.*)")
-        values = np.array(self._inputs(inputs), float)
-        scheme = self.schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
         start, last = state.values, self._last_step
         # a step repeated from the same state (a fixed-point iteration): the vehicle's part and the
         # pantograph's first iteration matrix are the last step's
         reuse = last is not None and last[0] is start and last[1] == h
         self._last_step = None
-        new = np.empty(self.layout.size)
-        rails = self.rails
-        while True:
-            status = kernel.model_step(
-                start, values, t, h, scheme.h, scheme.alpha_m, scheme.alpha_f, scheme.beta, scheme.gamma,
-                self.pantograph_scheme, state.time_s + h, state.start_time_s, new, last[2] if reuse else start,
-                reuse, *self._model_arrays, rails.heights, rails.slopes, rails.first_node, *self._first_factor,
-                *self.stepper.system_arrays)
-            if status != kernel.TRACK_NOT_COVERED:
-                break
+        arguments = self.kernel_arguments(state, inputs, t, h, last[2] if reuse else None)
+        status = kernel.model_step(*arguments)
+        if status == kernel.TRACK_NOT_COVERED:
             self.rail_heights_m(self.position_m(t + h, state.start_time_s))     # extends the table
+            arguments = self.kernel_arguments(state, inputs, t, h, None)
+            status = kernel.model_step(*arguments)
+        new = arguments[kernel.NEW_STATE_ARGUMENT]
         if status > 0:
             _finite(inputs, INPUTS[status - 1])
         elif status == kernel.VEHICLE_FAILED:
@@ -424,6 +418,19 @@ class PantographVehicleModel:
                                 f"{self.stepper.max_iterations} iterations")
         self._last_step = (start, h, new)
         return RunningPantographVehicle(new, self.sizes, self.vehicle_enabled, state.time_s + h, state.start_time_s)
+
+    def kernel_arguments(self, state: RunningPantographVehicle, inputs, t: float, h: float,
+                         repeating: np.ndarray | None = None) -> tuple:
+        """The arguments of ``step_kernel.model_step`` for a step from ``state`` (into a new array);
+        ``repeating``: the state the last step from ``state`` with this ``h`` made, whose vehicle part and
+        first iteration matrix are then reused."""
+        scheme = self.schemes.get(h, lambda step: GeneralizedAlpha.named("hht", step, self.hht_alpha))
+        rails = self.rails
+        return (state.values, np.array(self._inputs(inputs), float), t, h, scheme.h, scheme.alpha_m, scheme.alpha_f,
+                scheme.beta, scheme.gamma, self.pantograph_scheme, state.time_s + h, state.start_time_s,
+                np.empty(self.layout.size), state.values if repeating is None else repeating, repeating is not None,
+                *self._model_arrays, rails.heights, rails.slopes, rails.first_node, *self._first_factor,
+                *self.stepper.system_arrays)
 
     def _contact_point(self, q: np.ndarray, v: np.ndarray | None = None):
         """Position (x, z) of the contact strip and its vertical velocity (``step_kernel.contact_point``)."""
