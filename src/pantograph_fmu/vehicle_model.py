@@ -30,6 +30,10 @@ Switches: ``friction.enabled`` (joint friction), ``vehicle.enabled`` (false: the
 fixed and the vehicle is not stepped), ``vehicle.pantograph_reaction``, ``track.smooth`` (flat
 rails), ``track.seed``.
 
+A step is one compiled call (``step_kernel.model_step``: the vehicle, the base's motion, the
+pantograph, the roll, the base load and the outputs), and the state one array in a named tuple
+(``RunningPantographVehicle``); the initial state is found here in Python (statics) and packed.
+
 >>> from pantograph_fmu.multibody.pantograph import default_parameters
 >>> model = PantographVehicleModel.from_parameters(default_parameters(), log=None)
 >>> state = model.initial_state(dict.fromkeys(INPUTS, 0.0), t=0.0)   # at rest under initial.contact_force_N
