@@ -26,11 +26,11 @@ Sections:
    master's iterations per step. Hard target: whole-run ratio <= 1.5.
 6. The pantograph–vehicle model alone (``pantograph_fmu.vehicle_model``, everything on:
    friction, vehicle with the pantograph's reaction, irregular track, the head's roll under a
-   moving stagger): the cost of one 1 ms step (one compiled call, ``pantograph_fmu.step_kernel``)
-   and of its parts each called on its own (pantograph, vehicle, the tabulated track against
-   the harmonic sum it replaces, the outputs' dict), the rest of the step (roll, base load,
-   outputs, the Python around the call), and a step repeated from the same state (what a
-   fixed-point iteration does), and the step against section 1's cost per step (the
+   moving stagger): the cost of one 1 ms step, its split (the one compiled call,
+   ``pantograph_fmu.step_kernel``, and of that the passing of its arguments; the Python around
+   it), a step repeated from the same state (what a fixed-point iteration does), the
+   pantograph's and the vehicle's steps called alone, the tabulated track against the harmonic
+   sum it replaces, the outputs' dict, and the step against section 1's cost per step (the
    catenary's, with the EN 50318 pantograph). Aims: <= 50 us per step, at most a third of the
    catenary's step (reported, not enforced).
 7. ``scenarios/multibody_160kmh.ssd`` (600 m at 160 km/h through the master): its
@@ -58,7 +58,6 @@ SINGLE_THREAD = {name: "1" for name in
                  ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 os.environ.update(SINGLE_THREAD)
 
-import inspect  # noqa: E402
 import platform  # noqa: E402
 import resource  # noqa: E402
 import statistics  # noqa: E402
@@ -560,6 +559,8 @@ def measure_multibody_model():
 
 def _same_arguments_kernel():
     """A compiled function of step_kernel.model_step's arguments that does nothing: the cost of passing them."""
+    import inspect
+
     from pantograph_fmu import step_kernel
     names = ", ".join(inspect.signature(step_kernel.model_step.py_func).parameters)
     namespace = {}
