@@ -256,7 +256,7 @@ class PantographVehicleModel:
         # the first iteration matrix of the last step (its LU, pivots and sticking joints), for a repeat
         self._first_factor = (np.empty((size, size)), np.empty(size, np.int64),
                               np.empty(len(self.stepper.friction_joints), np.bool_))
-        self._last_step = None    # (start values, h, result values) of the last step made
+        self._last_step = None    # (start values, t, h, result values) of the last step made
         self._inputs = itemgetter(*INPUTS)
         self._spring_arrays = (s.spring_a, s.spring_b, s.spring_sa, s.spring_sb, s.spring_k, s.spring_c,
                                s.spring_free_m, self.suspension)
@@ -402,11 +402,11 @@ class PantographVehicleModel:
                              f"{abs(state.beyond_range_m):.3f} m {'above' if state.beyond_range_m > 0 else 'below'} "
                              f"its working range (working_range.*)")
         start, last = state.values, self._last_step
-        # a step repeated from the same state (a fixed-point iteration): the vehicle's part and the
-        # pantograph's first iteration matrix are the last step's
-        reuse = last is not None and last[0] is start and last[1] == h
+        # a step repeated from the same state, time and step (a fixed-point iteration): the vehicle's part
+        # and the pantograph's first iteration matrix are the last step's
+        reuse = last is not None and last[0] is start and last[1] == t and last[2] == h
         self._last_step = None
-        arguments = self.kernel_arguments(state, inputs, t, h, last[2] if reuse else None)
+        arguments = self.kernel_arguments(state, inputs, t, h, last[3] if reuse else None)
         status = kernel.model_step(*arguments)
         if status == kernel.TRACK_NOT_COVERED:
             self.rail_heights_m(self.position_m(t + h, state.start_time_s))     # extends the table
@@ -420,7 +420,7 @@ class PantographVehicleModel:
         elif status == kernel.PANTOGRAPH_FAILED:
             raise StepMayShrink(f"step at t = {state.time_s:.6f} s did not converge in "
                                 f"{self.stepper.max_iterations} iterations")
-        self._last_step = (start, h, new)
+        self._last_step = (start, t, h, new)
         return RunningPantographVehicle(new, self.sizes, self.vehicle_enabled, state.time_s + h, state.start_time_s)
 
     def kernel_arguments(self, state: RunningPantographVehicle, inputs, t: float, h: float,
