@@ -95,6 +95,17 @@ def contact_point(q, v, head_body, offset_x, offset_z):
 
 
 @njit(cache=True, boundscheck=False)
+def base_load(q, acc, inputs, from_outside, pose, roll, roll_stiffness, roll_damping, mass, gravity, force_body,
+              force_s, force_dir, torque_a, torque_b, out):
+    """The pantograph's load on its base into ``out``: (Fx, Fz, M about the mounting point) by the balance of
+    momentum (``multibody.kernels.ground_load``), and the head springs' rolling moment M_roll."""
+    fx, fz, moment = ground_load(q, acc, mass, gravity, inputs, from_outside, force_body, force_s, force_dir, torque_a,
+                                 torque_b, pose[:2])
+    out[0], out[1], out[2] = fx, fz, moment
+    out[3] = roll_stiffness * roll[ANGLE] + roll_damping * roll[RATE]
+
+
+@njit(cache=True, boundscheck=False)
 def fill_outputs(x, offsets, constants, settings, time_s, start_time_s, beyond_range_m, pose, velocity, vehicle_rows,
                  spring_a, spring_b, spring_sa, spring_sb, spring_k, spring_c, spring_free, suspension):
     """The outputs of the state in ``x`` (its base at ``pose``, ``velocity``) into its OUTPUT part."""
@@ -155,9 +166,10 @@ def model_step(start, inputs, t, h, scheme_h, scheme_alpha_m, scheme_alpha_f, sc
     """One step of ``vehicle_model.PantographVehicleModel`` from the state ``start`` into ``x`` (the same
     layout) under ``inputs`` (``vehicle_model.INPUTS``, end of step). ``scheme_*``: the vehicle's and the
     roll's HHT-α (``modelkit.integrators.GeneralizedAlpha``), ``pantograph_scheme`` (α_m, α_f, β, γ) the
-    pantograph's; ``previous``: the state a step from ``start`` with this ``h`` made, whose vehicle part
-    and first iteration matrix (``first_*``) are taken with ``reuse``. Returns 0, or the index + 1 of the
-    first input that is not a finite number, or VEHICLE_FAILED, PANTOGRAPH_FAILED, TRACK_NOT_COVERED."""
+    pantograph's; ``previous``: the state a step from ``start`` with this ``t`` and ``h`` made, whose
+    vehicle part and first iteration matrix (``first_*``) are taken with ``reuse``. Returns 0, or the index
+    + 1 of the first input that is not a finite number, or VEHICLE_FAILED, PANTOGRAPH_FAILED,
+    TRACK_NOT_COVERED."""
     for i in range(inputs.shape[0]):
         if not np.isfinite(inputs[i]):
             return i + 1
@@ -232,13 +244,12 @@ def model_step(start, inputs, t, h, scheme_h, scheme_alpha_m, scheme_alpha_f, sc
     roll_step(constants[ROLL_INERTIA], damping, stiffness, scheme_h, scheme_alpha_m, scheme_alpha_f, scheme_beta,
               scheme_gamma, _part(start, offsets, ROLL),
               roll_load_Nm(constants[ROLL_INERTIA], lateral_m, force, moment_Nm, body_roll_acceleration), roll)
-    # the pantograph's load on its base (``PantographVehicleModel._base_load``), less the one at rest
-    fx, fz, moment = ground_load(q1, acc1, mass, gravity, u, from_outside, force_body, force_s, force_dir, torque_a,
-                                 torque_b, pose[:2])
-    at_rest = _part(start, offsets, AT_REST_LOAD)
-    base_load = _part(x, offsets, BASE_LOAD)
-    base_load[0], base_load[1], base_load[2] = fx - at_rest[0], fz - at_rest[1], moment - at_rest[2]
-    base_load[3] = stiffness * roll[ANGLE] + damping * roll[RATE] - at_rest[3]
+    # the pantograph's load on its base, less the one at rest
+    at_rest, load = _part(start, offsets, AT_REST_LOAD), _part(x, offsets, BASE_LOAD)
+    base_load(q1, acc1, u, from_outside, pose, roll, stiffness, damping, mass, gravity, force_body, force_s, force_dir,
+              torque_a, torque_b, load)
+    for k in range(4):
+        load[k] -= at_rest[k]
     _part(x, offsets, AT_REST_LOAD)[:] = at_rest
     x[offsets[FORCE]], x[offsets[LATERAL]] = force, lateral_m
     x[offsets[LATERAL_RATE]] = (lateral_m - start[offsets[LATERAL]]) / h

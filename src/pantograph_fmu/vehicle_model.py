@@ -57,9 +57,8 @@ from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink, StepSizeCache
 
 from . import step_kernel as kernel
-from .head_roll import ANGLE, RATE, HeadRoll
+from .head_roll import HeadRoll
 from .multibody.integrator import ConvergenceError, State, Stepper, scheme_parameters, static_equilibrium
-from .multibody.model import ground_load
 from .multibody.loads import ELECTROMAGNETIC_INPUTS, EXTERNAL_INPUTS as EXTERNAL_LOADS, ROLLING_MOMENT_INPUT
 from .multibody.pantograph import Pantograph, build, static_characteristic
 from .track import TabulatedTrack, TrackProfile
@@ -320,12 +319,12 @@ class PantographVehicleModel:
         return u, lateral_m, moment_Nm
 
     def _base_load(self, pantograph: State, u: np.ndarray, pose: np.ndarray, head_roll: np.ndarray) -> np.ndarray:
-        """The pantograph's load on its base (Fx, Fz, M about the mounting point, M_roll)."""
-        fx, fz, moment = ground_load(self.pantograph.system, pantograph.q, pantograph.acceleration, u,
-                                     self.from_outside, pose[:2])
-        roll = self.roll
-        return np.array([fx, fz, moment, roll.stiffness_Nm_per_rad * head_roll[ANGLE]
-                         + roll.damping_Nms_per_rad * head_roll[RATE]])
+        """The pantograph's load on its base (Fx, Fz, M about the mounting point, M_roll): ``step_kernel.base_load``."""
+        s, roll, load = self.pantograph.system, self.roll, np.empty(4)
+        kernel.base_load(pantograph.q, pantograph.acceleration, u, self.from_outside, pose, head_roll,
+                         roll.stiffness_Nm_per_rad, roll.damping_Nms_per_rad, s.mass_diagonal, s.gravity_force,
+                         s.force_body, s.force_s, s.force_dir, s.torque_a, s.torque_b, load)
+        return load
 
     @staticmethod
     def _body_roll(vehicle: VehicleState | None):
