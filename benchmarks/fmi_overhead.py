@@ -1,0 +1,121 @@
+"""Section 5 of ``make bench``, its overhead part: what the master and the FMI calls cost per step.
+
+``scenarios/en50318_250kmh.ssd`` run on two stub FMUs (``tests/toy_models/stub_fmu``: the
+Catenary's and the Pantograph's variables over next to no arithmetic, built here with
+``pantocat.fmubuild``): its time loop per step is the co-simulation's overhead alone (the
+master, fmpy and ctypes, pythonfmu's wrapper, the slaves' runtime), with the same connections,
+recorded variables, algorithm and settings. Counted in the time loop only (``iterate_steps``):
+the FMI calls per step by function and the time in them (``master.fmi2.Slave._call``, as
+section 9 times the FMUs); the master's own time is the rest.
+"""
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "scenarios" / "en50318_250kmh.ssd"
+TOY = ROOT / "tests" / "toy_models"
+STOP_TIME_S = 1.0
+REPEATS = 5
+# the scenario's FMUs and the stubs that stand in for them
+STUB_FOR = {"Catenary": "StubCatenary", "Pantograph": "StubPantograph"}
+
+
+def stub_specs():
+    from pantocat import fmubuild
+    return [fmubuild.ModelSpec(stub, f"stub_fmu/fmu/{stub.replace('Stub', 'stub_').lower()}_slave.py", ("stub_fmu",),
+                               (), (), "stub_fmu/fmu/README.md", root=TOY) for stub in STUB_FOR.values()]
+
+
+def stub_scenario(folder: Path) -> Path:
+    """The EN 50318 scenario in ``folder/scenarios`` with its FMUs replaced by the stubs (built into
+    ``folder/fmus``): the same relative layout as the repository's."""
+    from pantocat import fmubuild
+    for spec in stub_specs():
+        fmubuild.build(spec, folder / "fmus")
+    text = SCENARIO.read_text(encoding="utf-8")
+    for name, stub in STUB_FOR.items():
+        source = f'source="../fmus/{name}.fmu"'
+        if text.count(source) != 1:
+            raise RuntimeError(f"{SCENARIO}: expected one component with {source}")
+        text = text.replace(source, f'source="../fmus/{stub}.fmu"')
+    path = folder / "scenarios" / SCENARIO.name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def counted_run(scenario: Path, stop_time: float) -> dict:
+    """One run with every FMI call of the time loop counted and timed, by function."""
+    import master
+    from master import fmi2, simulation
+
+    calls: dict[str, int] = {}
+    spent: dict[str, float] = {}
+    counting = []
+    original_call, original_loop = fmi2.Slave._call, simulation.iterate_steps
+
+    def timed(slave, function, method, *args):
+        if not counting:
+            return original_call(slave, function, method, *args)
+        start = time.perf_counter()
+        try:
+            return original_call(slave, function, method, *args)
+        finally:
+            spent[function] = spent.get(function, 0.0) + time.perf_counter() - start
+            calls[function] = calls.get(function, 0) + 1
+
+    def loop(*args, **kwargs):
+        counting.append(True)
+        try:
+            return original_loop(*args, **kwargs)
+        finally:
+            counting.clear()
+
+    fmi2.Slave._call, simulation.iterate_steps = timed, loop
+    try:
+        summary = master.simulate(scenario, stop_time=stop_time)
+    finally:
+        fmi2.Slave._call, simulation.iterate_steps = original_call, original_loop
+    return {"summary": summary, "calls": calls, "spent_s": spent}
+
+
+def loop_seconds_per_step(summary) -> float:
+    return (summary.wall_time_s - summary.initialization_time_s) / summary.steps
+
+
+def measure(scenario: Path | None = None) -> dict:
+    """The stub co-simulation: its time loop per step (median of REPEATS plain runs), then one counted run."""
+    import master
+
+    with tempfile.TemporaryDirectory(prefix="pantocat_bench_stubs_") as tmp:
+        scenario = scenario or stub_scenario(Path(tmp))
+        master.simulate(scenario, stop_time=0.05)
+        per_step = [loop_seconds_per_step(master.simulate(scenario, stop_time=STOP_TIME_S)) for _ in range(REPEATS)]
+        counted = counted_run(scenario, STOP_TIME_S)
+    summary = counted["summary"]
+    return {"per_step_s": statistics.median(per_step), "runs_s": per_step, "steps": summary.steps,
+            "iterations_mean": summary.iterations_per_step_mean, "calls": counted["calls"],
+            "spent_s": counted["spent_s"], "counted_per_step_s": loop_seconds_per_step(summary)}
+
+
+def report(stubs: dict, table) -> None:
+    """The rows of section 5 that show the overhead (``table``: benchmarks/run.py's)."""
+    steps = stubs["steps"]
+    total_calls = sum(stubs["calls"].values())
+    in_calls = sum(stubs["spent_s"].values())
+    rows = [("stub FMUs, time loop", f"{stubs['per_step_s'] * 1e6:8.1f} us per step   (median of {REPEATS} runs of "
+                                     f"{STOP_TIME_S:g} s: " + ", ".join(f"{s * 1e6:.1f}" for s in stubs["runs_s"])
+                                     + f" us; {stubs['iterations_mean']:.3f} iterations per step)"),
+            ("  FMI calls per step", f"{total_calls / steps:8.2f}     (counted run: "
+                                     f"{stubs['counted_per_step_s'] * 1e6:.1f} us per step with the counting)")]
+    for function, count in sorted(stubs["calls"].items(), key=lambda item: -item[1]):
+        seconds = stubs["spent_s"][function]
+        rows.append((f"    {function}", f"{count / steps:8.2f}     {seconds / count * 1e6:6.2f} us per call, "
+                                         f"{seconds / steps * 1e6:6.1f} us per step"))
+    own = stubs["counted_per_step_s"] - in_calls / steps
+    rows.append(("  master's own time", f"{own * 1e6:8.1f} us per step   (the time loop outside the FMI calls)"))
+    table(rows)
