@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from math import isfinite
 from dataclasses import dataclass
 from operator import itemgetter, mul
 from typing import Any, Collection, Sequence
@@ -62,8 +63,9 @@ class Coupling:
         self.slaves = list(slaves)
         self.links = list(links)
         self.values: list = [link.constant for link in self.links]
-        # sources: slave -> (refs, [(link index, position in refs)])
-        self._sources: dict[int, tuple[Any, list[tuple[int, int]]]] = {}
+        # sources: slave -> (refs, [(link index, position in refs)], the Real links' indices (checked to
+        # be finite), [(link index, factor, offset)] of the Real links with a factor or offset)
+        self._sources: dict[int, tuple[Any, list[tuple[int, int]], list[int], list[tuple[int, float, float]]]] = {}
         names_of: dict[int, list[str]] = {}
         for i, link in enumerate(self.links):
             if link.source is None:
@@ -72,22 +74,21 @@ class Coupling:
             if link.source_variable not in names:
                 names.append(link.source_variable)
         for s, names in names_of.items():
-            refs = self.slaves[s].refs(names)
-            pairs = [(i, names.index(link.source_variable)) for i, link in enumerate(self.links)
-                     if link.source == s]
-            self._sources[s] = (refs, pairs)
-        # targets: slave -> (refs, [link indices])
-        self._targets: dict[int, tuple[Any, list[int]]] = {}
-        self._pick: dict[int, Any] = {}  # target -> its links' entries of a value list, as a tuple
+            fed = [i for i, link in enumerate(self.links) if link.source == s]
+            self._sources[s] = (self.slaves[s].refs(names),
+                                [(i, names.index(self.links[i].source_variable)) for i in fed],
+                                [i for i in fed if self.links[i].type == "Real"],
+                                [(i, self.links[i].factor, self.links[i].offset) for i in fed
+                                 if self.links[i].type == "Real"
+                                 and (self.links[i].factor != 1.0 or self.links[i].offset != 0.0)])
+        # targets: slave -> (refs, [link indices], its links' entries of a value list as a tuple)
+        self._targets: dict[int, tuple[Any, list[int], Any]] = {}
         for t in sorted({link.target for link in self.links}):
             idx = [i for i, link in enumerate(self.links) if link.target == t]
-            self._targets[t] = (self.slaves[t].refs([self.links[i].variable for i in idx]), idx)
-            self._pick[t] = itemgetter(*idx) if len(idx) > 1 else (lambda values, i=idx[0]: (values[i],))
+            pick = itemgetter(*idx) if len(idx) > 1 else (lambda values, i=idx[0]: (values[i],))
+            self._targets[t] = (self.slaves[t].refs([self.links[i].variable for i in idx]), idx, pick)
         self._feeds = {t: sorted({self.links[i].source for i in idx} - {None})
-                       for t, (_r, idx) in self._targets.items()}
-        self._transform = [link.type == "Real" and (link.factor != 1.0 or link.offset != 0.0)
-                           for link in self.links]
-        self._real = [link.type == "Real" for link in self.links]
+                       for t, (_r, idx, _p) in self._targets.items()}
         self._unknown = set(self._targets)  # targets whose inputs may differ from ``values``
         self.feedthrough = [direct_inputs(slave.model_description) for slave in self.slaves]
         graph = link_dependencies(self.links, self.feedthrough)
@@ -104,18 +105,18 @@ class Coupling:
         them, so that one fmi2Get call serves both the coupling and whoever asked."""
         if slave not in self._sources:
             return self.slaves[slave].refs(names)
-        refs, pairs = self._sources[slave]
+        refs, *rest = self._sources[slave]
         missing = [n for n in names if n not in refs.names]
         if missing:
             refs = self.slaves[slave].refs(refs.names + missing)
-            self._sources[slave] = (refs, pairs)
+            self._sources[slave] = (refs, *rest)
         return refs
 
     def accept(self, values: Sequence) -> None:
         """Take ``values`` as the coupling values without setting them yet: they reach the
         FMUs with the next write (the inputs of the next step), which then sets them."""
         current = self.values
-        for t, pick in self._pick.items():
+        for t, (_refs, _idx, pick) in self._targets.items():
             if pick(values) != pick(current):
                 self._unknown.add(t)
         self.values = list(values)
@@ -125,34 +126,32 @@ class Coupling:
         links take ``others`` (default: the values last written). A Real output that is NaN
         or ±Inf raises :class:`NonFiniteValueError` (NaN would even pass the convergence test)."""
         out = list(self.values if others is None else others)
-        transform, real = self._transform, self._real
         for s in (self._sources if sources is None else sources):
-            refs, pairs = self._sources[s]
+            refs, pairs, real, transforms = self._sources[s]
             current = self.slaves[s].getValues(refs)
             for i, pos in pairs:
                 out[i] = current[pos]
-                if real[i] and not math.isfinite(out[i]):
+            for i in real:
+                if not isfinite(out[i]):
                     slave = self.slaves[s]
                     raise NonFiniteValueError(slave.name, self.links[i].source_variable, out[i], slave.time)
-                if transform[i]:
-                    link = self.links[i]
-                    out[i] = link.factor * out[i] + link.offset
+            for i, factor, offset in transforms:
+                out[i] = factor * out[i] + offset
         return out
 
     def write(self, values: Sequence, targets: Sequence[int] | None = None) -> None:
         """Set the inputs of ``targets`` (all) to ``values`` (indexed like ``links``)."""
-        current, by_target = self.values, self._targets
+        current, by_target, unknown = self.values, self._targets, self._unknown
         for t in (by_target if targets is None else targets):
             entry = by_target.get(t)
             if entry is None:
                 continue
-            refs, idx = entry
-            pick = self._pick[t]
+            refs, idx, pick = entry
             chosen = pick(values)
-            if t not in self._unknown and chosen == pick(current):
+            if t not in unknown and chosen == pick(current):
                 continue
             self.slaves[t].setValues(refs, chosen)
-            self._unknown.discard(t)
+            unknown.discard(t)
             for i, v in zip(idx, chosen):
                 current[i] = v
 
@@ -162,7 +161,7 @@ class Coupling:
 
     def write_constants(self) -> None:
         """Set the inputs fed by constants (bound system connectors)."""
-        for t, (_refs, idx) in self._targets.items():
+        for t, (_refs, idx, _pick) in self._targets.items():
             const = [i for i in idx if self.links[i].source is None]
             if const:
                 refs = self.slaves[t].refs([self.links[i].variable for i in const])
@@ -187,7 +186,7 @@ class Coupling:
         if target not in self._targets:
             return False
         values = self.read(self._feeds[target])
-        _refs, idx = self._targets[target]
+        _refs, idx, _pick = self._targets[target]
         changed = any(values[i] != self.values[i] for i in idx)
         if changed:
             self.write(values, [target])

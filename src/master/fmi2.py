@@ -11,7 +11,12 @@ Method names are the standard's (``instantiate``, ``setupExperiment``, ``doStep`
 - a SIGINT/SIGTERM during an FMI call is delivered when the call returns
   (:mod:`master.signals`);
 - access by variable name, and :class:`Refs` (value references grouped by type)
-  for the per-step exchange.
+  for the per-step exchange;
+- the calls of every step (``fmi2DoStep``, ``fmi2GetReal``, ``fmi2SetReal`` and the FMU
+  state's three) made on the library's functions directly, with the C arrays of each
+  :class:`Refs` made once: fmpy's methods build argument arrays and pass through two
+  layers of Python per call (about 3 us a call, measured), which a co-simulation step of
+  six calls pays in full (``benchmarks/fmi_overhead.py``).
 """
 from __future__ import annotations
 
@@ -24,15 +29,15 @@ import sys
 import tempfile
 import weakref
 from collections import deque
-from ctypes import byref, c_void_p
+from ctypes import byref, c_size_t, c_void_p
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2Terminated,
-                       fmi2ValueReference)
+from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2FMUstate, fmi2Real, fmi2Status,
+                       fmi2Terminated, fmi2ValueReference, fmi2Warning)
 
 from .archive import extract
 from .errors import FMUError, UnknownVariableError
@@ -49,6 +54,25 @@ except Exception:  # pragma: no cover - fmpy without its logging library
 # reason of a rejected step): logged at INFO, not to stderr by default
 _LEVELS = {0: logging.DEBUG, 1: logging.WARNING, 2: logging.INFO, 3: logging.INFO,
            4: logging.INFO, 5: logging.DEBUG}
+
+
+# The FMI 2.0 functions a step calls, from the library itself. They are called without ctypes
+# argument types (whose conversions cost 0.4 us a call, measured), so every argument is the C type
+# the standard declares (fmi2Functions.h): the instance a c_void_p, sizes c_size_t, reals c_double,
+# booleans c_int, arrays of fmi2ValueReference and fmi2Real; each returns its fmi2Status.
+_STEP_FUNCTIONS = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep", "fmi2GetFMUstate", "fmi2SetFMUstate",
+                   "fmi2FreeFMUstate")
+_FMI2_TRUE, _FMI2_FALSE = fmi2Boolean(1), fmi2Boolean(0)
+
+
+def _step_functions(library) -> dict:
+    """``_STEP_FUNCTIONS`` of ``library`` (a ctypes CDLL): name -> function returning the status."""
+    functions = {}
+    for name in _STEP_FUNCTIONS:
+        function = library[name]
+        function.restype = fmi2Status
+        functions[name] = function
+    return functions
 
 
 def _dispatch_log(env, instance, status, category, message):
@@ -134,11 +158,14 @@ class Refs:
         # the common case, one type: values come back in order, no scattering
         self.single = self.groups[0] if len(self.groups) == 1 else None
         # Real values are exchanged at every step: their C arrays are made once
-        self.real = {}
+        self.real_vr = self.real_values = None
+        self.real_count = 0
         for t, _positions, vrs in self.groups:
             if t == "Real":
-                self.real = {"vr": (fmi2ValueReference * len(vrs))(*vrs), "n": len(vrs),
-                             "values": (fmi2Real * len(vrs))()}
+                self.real_vr, self.real_count = (fmi2ValueReference * len(vrs))(*vrs), c_size_t(len(vrs))
+                self.real_values = (fmi2Real * len(vrs))()
+        # the commonest case of all: Real values only, in order
+        self.only_real = self.single is not None and self.single[0] == "Real"
 
     def __len__(self):
         return len(self.names)
@@ -169,8 +196,10 @@ class Slave:
                                   unzipDirectory=self.unzip_directory,
                                   modelIdentifier=model_description.coSimulation.modelIdentifier,
                                   instanceName=name)
+            self._functions = _step_functions(self._fmu.dll)
         except Exception as err:
             raise FMUError(name, "loading the shared library", 3, detail=str(err)) from None
+        self._component = None  # the instance, once instantiated
 
     @classmethod
     def from_fmu(cls, name: str, fmu_path: str | Path, model_description,
@@ -184,24 +213,33 @@ class Slave:
 
     # -- calls -----------------------------------------------------------------
     def _call(self, function: str, method, *args):
-        """Call ``method``; a call that may change values forgets the values read before it."""
+        """Call ``method``: fmpy's (it raises FMICallException) or the library's function (it returns
+        the status). A status worse than fmi2Warning raises :class:`FMUError`; a call that may change
+        values forgets the values read before it."""
         if function not in _KEEPS_VALUES:
             self._last_read = None
         mark = self._count
         try:
-            return fmi_call(method, *args)
+            result = fmi_call(method, *args)
         except FMICallException as err:
-            new = min(self._count - mark, 3)
-            news = list(self.messages)[-new:] if new else []
-            detail = "; ".join(" ".join(m.split()) for _s, _c, m in news)
-            error = FMUError(self.name, function, err.status, time=self.time, detail=detail)
-            error.terminated = False
-            if err.status == 2:  # fmi2Discard: does the slave also ask to terminate?
-                try:
-                    error.terminated = bool(fmi_call(self._fmu.getBooleanStatus, fmi2Terminated))
-                except FMICallException:
-                    pass
-            raise error from None
+            raise self._failure(function, err.status, mark) from None
+        if result.__class__ is int and result > fmi2Warning:
+            raise self._failure(function, result, mark)
+        return result
+
+    def _failure(self, function: str, status: int, mark: int) -> FMUError:
+        """The error of a failed call: its status and the messages the FMU logged since ``mark``."""
+        new = min(self._count - mark, 3)
+        news = list(self.messages)[-new:] if new else []
+        detail = "; ".join(" ".join(m.split()) for _s, _c, m in news)
+        error = FMUError(self.name, function, status, time=self.time, detail=detail)
+        error.terminated = False
+        if status == 2:  # fmi2Discard: does the slave also ask to terminate?
+            try:
+                error.terminated = bool(fmi_call(self._fmu.getBooleanStatus, fmi2Terminated))
+            except FMICallException:
+                pass
+        return error
 
     def _logger(self, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
@@ -228,6 +266,7 @@ class Slave:
         finally:
             _drop_repeated_sys_path_entries()
         self._instantiated = True
+        self._component = c_void_p(self._fmu.component)  # as the library's functions take it
 
     def setupExperiment(self, startTime: float = 0.0, stopTime: float | None = None,
                         tolerance: float | None = None) -> None:
@@ -246,20 +285,22 @@ class Slave:
         """fmi2DoStep. Unlike fmpy, ``noSetFMUStatePriorToCurrentPoint`` defaults to False:
         the master may still roll back."""
         self.time = currentCommunicationPoint
-        self._call("fmi2DoStep", self._fmu.doStep, currentCommunicationPoint,
-                   communicationStepSize, 1 if noSetFMUStatePriorToCurrentPoint else 0)
+        self._call("fmi2DoStep", self._functions["fmi2DoStep"], self._component, fmi2Real(currentCommunicationPoint),
+                   fmi2Real(communicationStepSize), _FMI2_TRUE if noSetFMUStatePriorToCurrentPoint else _FMI2_FALSE)
         self.time = currentCommunicationPoint + communicationStepSize
 
     def getFMUstate(self):
-        return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
+        state = fmi2FMUstate()
+        self._call("fmi2GetFMUstate", self._functions["fmi2GetFMUstate"], self._component, byref(state))
+        return state
 
     def setFMUstate(self, state, time: float | None = None) -> None:
-        self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
+        self._call("fmi2SetFMUstate", self._functions["fmi2SetFMUstate"], self._component, state)
         if time is not None:
             self.time = time
 
     def freeFMUstate(self, state) -> None:
-        self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
+        self._call("fmi2FreeFMUstate", self._functions["fmi2FreeFMUstate"], self._component, byref(state))
 
     def terminate(self) -> None:
         self._call("fmi2Terminate", self._fmu.terminate)
@@ -273,7 +314,7 @@ class Slave:
         if self._instantiated:
             self._instantiated = False
             fmi_call(self._fmu.fmi2FreeInstance, self._fmu.component)
-            self._fmu.component = None
+            self._fmu.component = self._component = None
 
     # -- values ----------------------------------------------------------------
     def refs(self, names: Sequence[str]) -> Refs:
@@ -288,7 +329,12 @@ class Slave:
         last = self._last_read
         if last is not None and last[0] is refs:
             return last[1]
-        if refs.single is not None:
+        if refs.only_real:
+            values = refs.real_values
+            self._call("fmi2GetReal", self._functions["fmi2GetReal"], self._component, refs.real_vr,
+                       refs.real_count, values)
+            out = values[:]
+        elif refs.single is not None:
             type_, _positions, vrs = refs.single
             out = self._get_group(refs, type_, vrs)
         else:
@@ -300,25 +346,30 @@ class Slave:
         return out
 
     def _get_group(self, refs: Refs, type_: str, vrs) -> list:
-        fmu = self._fmu
         if type_ == "Real":
-            real = refs.real
-            self._call("fmi2GetReal", fmu.fmi2GetReal, fmu.component, real["vr"], real["n"], real["values"])
-            return real["values"][:]
-        return self._convert(type_, self._call(f"fmi2Get{_fmi_type(type_)}", getattr(fmu, Refs._GET[type_]), vrs))
+            values = refs.real_values
+            self._call("fmi2GetReal", self._functions["fmi2GetReal"], self._component, refs.real_vr,
+                       refs.real_count, values)
+            return values[:]
+        return self._convert(type_, self._call(f"fmi2Get{_fmi_type(type_)}", getattr(self._fmu, Refs._GET[type_]),
+                                               vrs))
 
     def setValues(self, refs: Refs, values: Sequence) -> None:
-        fmu = self._fmu
+        if refs.only_real:
+            refs.real_values[:] = values
+            self._call("fmi2SetReal", self._functions["fmi2SetReal"], self._component, refs.real_vr,
+                       refs.real_count, refs.real_values)
+            return
         for type_, positions, vrs in refs.groups:
             chosen = [values[p] for p in positions] if refs.single is None else values
             if type_ == "Real":
-                real = refs.real
-                real["values"][:] = chosen
-                self._call("fmi2SetReal", fmu.fmi2SetReal, fmu.component, real["vr"], real["n"], real["values"])
+                refs.real_values[:] = chosen
+                self._call("fmi2SetReal", self._functions["fmi2SetReal"], self._component, refs.real_vr,
+                           refs.real_count, refs.real_values)
                 continue
             if type_ == "Boolean":
                 chosen = [1 if v else 0 for v in chosen]
-            self._call(f"fmi2Set{_fmi_type(type_)}", getattr(fmu, Refs._SET[type_]), vrs, list(chosen))
+            self._call(f"fmi2Set{_fmi_type(type_)}", getattr(self._fmu, Refs._SET[type_]), vrs, list(chosen))
 
     @staticmethod
     def _convert(type_: str, values: list) -> list:

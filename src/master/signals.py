@@ -69,17 +69,24 @@ def fmi_call(method, *args):
             _deliver_noted()
 
 
-@contextmanager
-def deferred():
-    """A block that a signal must not cut in two (bookkeeping that is all or nothing): as an FMI call."""
-    global _calls_under_way
-    _calls_under_way += 1
-    try:
-        yield
-    finally:
+class _Deferred:
+    """``with deferred:`` a block that a signal must not cut in two (bookkeeping that is all or
+    nothing), held as an FMI call is. (A class, not a generator context manager: it is entered
+    at every step: 0.2 us against 0.9 us, measured.)"""
+
+    def __enter__(self):
+        global _calls_under_way
+        _calls_under_way += 1
+
+    def __exit__(self, *exc):
+        global _calls_under_way
         _calls_under_way -= 1
         if _noted and not _calls_under_way:
             _deliver_noted()
+        return False
+
+
+deferred = _Deferred()
 
 
 def _deliver_noted():

@@ -76,7 +76,7 @@ def _simulate(scenario: Scenario, stop_time, start_time, parameter_overrides, se
 
     def accepted(t: float, h: float, iterations: int) -> None:
         row = recorder.row(t)
-        with deferred():  # an interrupt comes before or after, so that the summary tells the rows written
+        with deferred:  # an interrupt comes before or after, so that the summary tells the rows written
             summary.accept(t, h, iterations)
             sink_obj.write(row)
             summary.rows += 1
