@@ -9,7 +9,6 @@ import signal
 import zipfile
 
 import pytest
-from fmpy.fmi1 import FMICallException
 
 import master
 from master import archive
@@ -86,7 +85,8 @@ def test_random_discards_are_retried_and_leave_the_result_unchanged(fmus, tmp_pa
 
 def test_random_fmi2_errors_are_rolled_back_and_retried(fmus, tmp_path, monkeypatch):
     """pythonfmu cannot answer fmi2Error (a Python exception becomes fmi2Fatal), so this toy FMU's
-    fmi2DoStep is wrapped to answer fmi2Error at random steps, as a C FMU may."""
+    fmi2DoStep (the library's function the master calls) is wrapped to answer fmi2Error at random
+    steps, as a C FMU may."""
     path = with_faulty(tmp_path, fmus, {}, settings={"stepSize": "0.01", "algorithm": "gauss-seidel"})
     clean = master.simulate(path)
     draw = random.Random(3)
@@ -97,14 +97,14 @@ def test_random_fmi2_errors_are_rolled_back_and_retried(fmus, tmp_path, monkeypa
         real_init(self, name, *args, **kwargs)
         if name != "F":
             return
-        real_do_step = self._fmu.doStep
+        real_do_step = self._functions["fmi2DoStep"]
 
-        def do_step(t, h, no_set_prior):
+        def do_step(component, t, h, no_set_prior):
             if draw.random() < 0.15:
-                failures.append(t)
-                raise FMICallException("fmi2DoStep", 3)
-            return real_do_step(t, h, no_set_prior)
-        self._fmu.doStep = do_step
+                failures.append(t.value)
+                return 3  # fmi2Error
+            return real_do_step(component, t, h, no_set_prior)
+        self._functions["fmi2DoStep"] = do_step
 
     monkeypatch.setattr(master.fmi2.Slave, "__init__", init_with_errors)
     noisy = master.simulate(path)
