@@ -48,8 +48,9 @@ def stub_scenario(folder: Path) -> Path:
     return path
 
 
-def counted_run(scenario: Path, stop_time: float) -> dict:
-    """One run with every FMI call of the time loop counted and timed, by function."""
+def counted_run(scenario: Path, stop_time: float, **simulate_options) -> dict:
+    """One run (``master.simulate`` with ``simulate_options``) with every FMI call of the time loop
+    counted and timed, by function."""
     import master
     from master import fmi2, simulation
 
@@ -77,7 +78,7 @@ def counted_run(scenario: Path, stop_time: float) -> dict:
 
     fmi2.Slave._call, simulation.iterate_steps = timed, loop
     try:
-        summary = master.simulate(scenario, stop_time=stop_time)
+        summary = master.simulate(scenario, stop_time=stop_time, **simulate_options)
     finally:
         fmi2.Slave._call, simulation.iterate_steps = original_call, original_loop
     return {"summary": summary, "calls": calls, "spent_s": spent}

@@ -452,13 +452,12 @@ class Iterated(Algorithm):
         self.history_values = [deque(maxlen=points) for _ in self.extrapolated]  # per extrapolated input
         self.spacings: deque[float] = deque(maxlen=points - 1)  # between the points of history_times
         # per slave, for the Gauss–Seidel sweep: the sources stepped before it, its fresh links
-        self._fresh_sources = {}
-        self._fresh_links = {}
+        # (the sweep's plan: per slave in order, (its index as a target list, the slave, its fresh links))
+        self._sweep_plan = []
         for slave in self.order:
             idx = [i for i, link in enumerate(links) if link.target == slave
                    and link.source is not None and i not in torn]
-            self._fresh_links[slave] = idx
-            self._fresh_sources[slave] = sorted({links[i].source for i in idx})
+            self._sweep_plan.append(([slave], self.slaves[slave], idx, sorted({links[i].source for i in idx})))
         # what to read after a sweep: every source (Jacobi sweep), or those of the torn inputs
         # (the fresh ones were read after their source stepped, and nothing has stepped since)
         self._sources_after_sweep = (sorted({links[i].source for i in torn}) if self.gauss_seidel
@@ -473,13 +472,14 @@ class Iterated(Algorithm):
             self.do_steps(t, h, self.order)
             return u
         used = list(u)
-        for slave in self.order:
-            if self._fresh_links[slave]:
-                fresh = coupling.read(self._fresh_sources[slave])
-                for i in self._fresh_links[slave]:
+        no_set_prior = self.no_set_prior
+        for target, slave, fresh_links, fresh_sources in self._sweep_plan:
+            if fresh_links:
+                fresh = coupling.read(fresh_sources)
+                for i in fresh_links:
                     used[i] = fresh[i]
-            coupling.write(used, [slave])
-            self.slaves[slave].doStep(t, h, self.no_set_prior)
+            coupling.write(used, target)
+            slave.doStep(t, h, no_set_prior)
         return used
 
     def extrapolate(self, u: list, t: float, target: float) -> None:

@@ -45,12 +45,16 @@ class Summary:
     def accept(self, t: float, h: float, iterations: int) -> None:
         n = self.steps
         self.iterations_per_step_mean = (self.iterations_per_step_mean * n + iterations) / (n + 1)
-        self.iterations_per_step_max = max(self.iterations_per_step_max, iterations)
+        if iterations > self.iterations_per_step_max:
+            self.iterations_per_step_max = iterations
         self.steps = n + 1
         self.iterations += iterations
         self.end_time = t
-        self.min_step_size_used = h if self.min_step_size_used is None else min(self.min_step_size_used, h)
-        self.max_step_size_used = h if self.max_step_size_used is None else max(self.max_step_size_used, h)
+        # (comparisons, not min/max: they are built-in calls, at every step)
+        if self.min_step_size_used is None or h < self.min_step_size_used:
+            self.min_step_size_used = h
+        if self.max_step_size_used is None or h > self.max_step_size_used:
+            self.max_step_size_used = h
 
     def to_dict(self) -> dict:
         d = asdict(self)

@@ -364,6 +364,7 @@ class Recorder:
         # Coupling.refs_including), so that a row costs no fmi2Get call of its own
         refs_for = refs_for or (lambda i, names: slaves[i].refs(names))
         self._refs = {i: refs_for(i, varying) for i, (varying, _fixed) in per_slave.items() if varying}
+        self._reads = [(slaves[i], refs) for i, refs in self._refs.items()]  # what a row reads, in order
         self._fixed_refs = {i: slaves[i].refs(fixed) for i, (_varying, fixed) in per_slave.items() if fixed}
         self._fixed_values: list | None = None
         # a row is [t] + the values read of each slave + the fixed ones, picked in column order
@@ -386,8 +387,8 @@ class Recorder:
             self._fixed_values = [v for i, refs in self._fixed_refs.items()
                                   for v in self._slaves[i].getValues(refs)]
         flat = [t]
-        for i, refs in self._refs.items():
-            flat += self._slaves[i].getValues(refs)
+        for slave, refs in self._reads:
+            flat += slave.getValues(refs)
         flat += self._fixed_values
         out = self._pick(flat)
         if self._transforms:
