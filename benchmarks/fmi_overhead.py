@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "en50318_250kmh.ssd"
 TOY = ROOT / "tests" / "toy_models"
 STOP_TIME_S = 1.0
-REPEATS = 5
+REPEATS = 7
 # the scenario's FMUs and the stubs that stand in for them
 STUB_FOR = {"Catenary": "StubCatenary", "Pantograph": "StubPantograph"}
 
@@ -48,32 +48,68 @@ def stub_scenario(folder: Path) -> Path:
     return path
 
 
-def counted_run(scenario: Path, stop_time: float, **simulate_options) -> dict:
+def _timed(call, calls: dict, spent: dict, by_component: dict, calls_by_component: dict, counting: list):
+    """``call`` (``Slave._call``'s signature) with each call's time and count added up while ``counting``."""
+    def timed(slave, function, method, *args):
+        if not counting:
+            return call(slave, function, method, *args)
+        start = time.perf_counter()
+        try:
+            return call(slave, function, method, *args)
+        finally:
+            seconds = time.perf_counter() - start
+            spent[function] = spent.get(function, 0.0) + seconds
+            calls[function] = calls.get(function, 0) + 1
+            by_component[slave.name] = by_component.get(slave.name, 0.0) + seconds
+            calls_by_component[slave.name] = calls_by_component.get(slave.name, 0) + 1
+    return timed
+
+
+def timing_cost_s(batch: int = 20000, batches: int = 7) -> float:
+    """What the timing of one call adds outside the time it measures (charged to the master's share
+    otherwise): a timed no-op call against the plain one, median of ``batches``."""
+    class Named:
+        name = "probe"
+
+    def plain(slave, function, method, *args):
+        return None
+
+    timed = _timed(plain, {}, {}, {}, {}, [True])
+    probe, costs = Named(), []
+    for _ in range(batches):
+        start = time.perf_counter()
+        for _ in range(batch):
+            plain(probe, "f", None)
+        middle = time.perf_counter()
+        for _ in range(batch):
+            timed(probe, "f", None)
+        costs.append((time.perf_counter() - middle - (middle - start)) / batch)
+    return statistics.median(costs)
+
+
+def counted_run(scenario: Path, stop_time: float | None, **simulate_options) -> dict:
     """One run (``master.simulate`` with ``simulate_options``) with every FMI call of the time loop
-    counted and timed, by function."""
+    counted and timed (``stop_time`` None: the scenario's): ``calls`` and ``spent_s`` by function,
+    ``by_component_s`` and ``calls_by_component`` by component, ``loop_s`` the time loop's wall time,
+    ``timing_s`` what the timing added outside the calls (:func:`timing_cost_s` per call)."""
     import master
     from master import fmi2, simulation
 
     calls: dict[str, int] = {}
     spent: dict[str, float] = {}
-    counting = []
+    by_component: dict[str, float] = {}
+    calls_by_component: dict[str, int] = {}
+    counting, loop_s = [], []
     original_call, original_loop = fmi2.Slave._call, simulation.iterate_steps
-
-    def timed(slave, function, method, *args):
-        if not counting:
-            return original_call(slave, function, method, *args)
-        start = time.perf_counter()
-        try:
-            return original_call(slave, function, method, *args)
-        finally:
-            spent[function] = spent.get(function, 0.0) + time.perf_counter() - start
-            calls[function] = calls.get(function, 0) + 1
+    timed = _timed(original_call, calls, spent, by_component, calls_by_component, counting)
 
     def loop(*args, **kwargs):
         counting.append(True)
+        start = time.perf_counter()
         try:
             return original_loop(*args, **kwargs)
         finally:
+            loop_s.append(time.perf_counter() - start)
             counting.clear()
 
     fmi2.Slave._call, simulation.iterate_steps = timed, loop
@@ -81,7 +117,9 @@ def counted_run(scenario: Path, stop_time: float, **simulate_options) -> dict:
         summary = master.simulate(scenario, stop_time=stop_time, **simulate_options)
     finally:
         fmi2.Slave._call, simulation.iterate_steps = original_call, original_loop
-    return {"summary": summary, "calls": calls, "spent_s": spent}
+    return {"summary": summary, "calls": calls, "spent_s": spent, "by_component_s": by_component,
+            "calls_by_component": calls_by_component, "loop_s": loop_s[0],
+            "timing_s": sum(calls.values()) * timing_cost_s()}
 
 
 def loop_seconds_per_step(summary) -> float:
@@ -100,7 +138,8 @@ def measure(scenario: Path | None = None) -> dict:
     summary = counted["summary"]
     return {"per_step_s": statistics.median(per_step), "runs_s": per_step, "steps": summary.steps,
             "iterations_mean": summary.iterations_per_step_mean, "calls": counted["calls"],
-            "spent_s": counted["spent_s"], "counted_per_step_s": loop_seconds_per_step(summary)}
+            "spent_s": counted["spent_s"], "counted_per_step_s": counted["loop_s"] / summary.steps,
+            "timing_s": counted["timing_s"]}
 
 
 def report(stubs: dict, table) -> None:
@@ -117,6 +156,7 @@ def report(stubs: dict, table) -> None:
         seconds = stubs["spent_s"][function]
         rows.append((f"    {function}", f"{count / steps:8.2f}     {seconds / count * 1e6:6.2f} us per call, "
                                          f"{seconds / steps * 1e6:6.1f} us per step"))
-    own = stubs["counted_per_step_s"] - in_calls / steps
-    rows.append(("  master's own time", f"{own * 1e6:8.1f} us per step   (the time loop outside the FMI calls)"))
+    own = stubs["counted_per_step_s"] - (in_calls + stubs["timing_s"]) / steps
+    rows.append(("  master's own time", f"{own * 1e6:8.1f} us per step   (the counted time loop outside the FMI calls, "
+                                        f"less the timing's own {stubs['timing_s'] / steps * 1e6:.1f} us)"))
     table(rows)

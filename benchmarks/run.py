@@ -22,8 +22,13 @@ Sections:
 5. The same run co-simulated: ``scenarios/en50318_250kmh.ssd`` through the
    FMUs (``fmus/``, built by ``make fmus``) and the master, in turns with the
    standalone run (9 pairs): the median ratio of the whole runs (build or
-   initialization included on both sides), the time loops' ratio, and the
-   master's iterations per step. Hard target: whole-run ratio <= 1.5.
+   initialization included on both sides), the time loops' ratio, the overhead per
+   step in us (co-simulated less standalone time loop, median over the pairs), and the
+   master's iterations per step. Hard target: whole-run ratio <= 1.5; aim 1.25 (issue 14).
+   Then what the master and the FMI calls cost alone (``benchmarks/fmi_overhead.py``):
+   the same scenario on stub FMUs with the same variables and next to no arithmetic, its
+   time loop per step, the FMI calls per step by function and the time in them, and the
+   master's own time per step (the rest).
 6. The pantograph–vehicle model alone (``pantograph_fmu.vehicle_model``, everything on:
    friction, vehicle with the pantograph's reaction, irregular track, the head's roll under a
    moving stagger): the cost of one 1 ms step and of its parts (pantograph, vehicle, the
@@ -40,8 +45,8 @@ Sections:
    (aim: linear in the unknowns), and the peak memory of the 80-span line (model
    build and those steps, in a child process). Hard target: below 1024 MiB.
 9. ``scenarios/multidomain_160kmh.ssd`` (four FMUs, iterated, 600 m at 160 km/h): wall time,
-   real-time factor (target <= 0.5, reported), iterations per step, and the time in each FMU's
-   FMI calls and in the master (the rest).
+   real-time factor (target <= 0.5, reported), iterations per step, and, in the time loop, the
+   time in each FMU's FMI calls and in the master (the rest), per step.
 10. ``pantocat sweep`` on a local Dask cluster (``benchmarks/sweep_throughput.py``): a worker's
    memory over 100 short runs (hard target: flat) and the runs per minute with 1 and 2 workers.
 
@@ -71,6 +76,7 @@ import scipy.sparse as sp  # noqa: E402
 from scipy.linalg import lapack  # noqa: E402
 
 import catenary_fmu  # noqa: E402
+import fmi_overhead  # noqa: E402
 from catenary_fmu import kernels  # noqa: E402
 from catenary_fmu.parameters import default_parameters as catenary_defaults  # noqa: E402
 from pantocat.standalone import simulate  # noqa: E402
@@ -431,6 +437,7 @@ def print_peak_memory(peak_mib):
 # -- 5. co-simulation ---------------------------------------------------------------------------
 
 COSIM_TARGET_RATIO = 1.5
+COSIM_AIM_RATIO = 1.25   # issue 14, reported
 COSIM_PAIRS = 9  # the ratio of one pair moves by +-0.15 on this machine; the median of nine is steadier
 SCENARIO = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scenarios", "en50318_250kmh.ssd")
 
@@ -461,6 +468,9 @@ def measure_cosim():
                       "replayed": summary.replayed_steps})
     return {
         "pairs": pairs,
+        "overhead_per_step_s": statistics.median(p["cosim_loop_s"] / p["steps"]
+                                                 - p["standalone_loop_s"] / p["standalone_steps"] for p in pairs),
+        "stubs": fmi_overhead.measure(),
         "ratio": statistics.median(p["cosim_s"] / p["standalone_s"] for p in pairs),
         "loop_ratio": statistics.median(p["cosim_loop_s"] / p["standalone_loop_s"] for p in pairs),
         "cosim_s": statistics.median(p["cosim_s"] for p in pairs),
@@ -486,8 +496,13 @@ def print_cosim(cosim):
            ("ratio, time loops only", f"{cosim['loop_ratio']:8.2f}x   (per step: co-simulation "
                                       f"{first['cosim_loop_s'] / first['steps'] * 1e6:.0f} us, standalone "
                                       f"{first['standalone_loop_s'] / first['standalone_steps'] * 1e6:.0f} us)"),
+           ("overhead per step", f"{cosim['overhead_per_step_s'] * 1e6:8.1f} us   (co-simulated less standalone time "
+                                 f"loop per step, median of the pairs; within 1.25x the standalone run: "
+                                 f"{(COSIM_AIM_RATIO - 1) * first['standalone_loop_s'] / first['standalone_steps'] * 1e6:.0f}"
+                                 f" us)"),
            ("iterations per step", f"{first['iterations_mean']:8.3f} mean, {first['iterations_max']} max, "
                                    f"{first['rejected']} rejected steps, {first['replayed']} replayed")])
+    fmi_overhead.report(cosim["stubs"], table)
     return ratio
 
 
@@ -661,52 +676,38 @@ MULTIDOMAIN_RTF_TARGET = 0.5
 
 
 def measure_multidomain_scenario():
-    """The four-FMU run (600 m at 160 km/h), with the time spent in each FMU's calls: every FMI call
-    of the master goes through ``master.fmi2.Slave._call``, timed here per component; the master's
-    own share is the rest of the time loop."""
+    """The four-FMU run (600 m at 160 km/h), with the time spent in each FMU's calls in the time loop:
+    every FMI call of the master goes through ``master.fmi2.Slave._call``, timed per component
+    (``fmi_overhead.counted_run``); the master's own share is the rest of the time loop, less what
+    the timing itself costs."""
     import master
-    from master import fmi2
-    spent: dict[str, float] = {}
-    calls: dict[str, int] = {}
-    original = fmi2.Slave._call
-
-    def timed(slave, function, method, *args):
-        start = time.perf_counter()
-        try:
-            return original(slave, function, method, *args)
-        finally:
-            spent[slave.name] = spent.get(slave.name, 0.0) + time.perf_counter() - start
-            calls[slave.name] = calls.get(slave.name, 0) + 1
-
-    fmi2.Slave._call = timed
-    try:
-        master.simulate(MULTIDOMAIN_SCENARIO, stop_time=0.05)   # the FMUs' numba caches loaded
-        spent.clear()
-        calls.clear()
-        summary = master.simulate(MULTIDOMAIN_SCENARIO)
-    finally:
-        fmi2.Slave._call = original
-    return {"wall_s": summary.wall_time_s, "init_s": summary.initialization_time_s,
+    master.simulate(MULTIDOMAIN_SCENARIO, stop_time=0.05)   # the FMUs' numba caches loaded
+    counted = fmi_overhead.counted_run(MULTIDOMAIN_SCENARIO, None)
+    summary = counted["summary"]
+    return {"wall_s": summary.wall_time_s, "init_s": summary.initialization_time_s, "loop_s": counted["loop_s"],
             "simulated_s": summary.end_time - summary.start_time, "steps": summary.steps,
-            "iterations_mean": summary.iterations_per_step_mean, "spent_s": spent, "calls": calls}
+            "iterations_mean": summary.iterations_per_step_mean, "spent_s": counted["by_component_s"],
+            "calls": counted["calls_by_component"], "timing_s": counted["timing_s"]}
 
 
 def print_multidomain_scenario(run):
     rtf = run["wall_s"] / run["simulated_s"]
     section("9. scenarios/multidomain_160kmh.ssd: four FMUs, iterated, 600 m at 160 km/h (one run; the time "
-            "in each FMU's FMI calls)")
-    whole = run["wall_s"]
-    rows = [("whole run", f"{whole:8.3f} s   ({run['steps']} steps, {run['iterations_mean']:.3f} iterations per "
+            "in each FMU's FMI calls in the time loop)")
+    whole, loop, steps = run["wall_s"], run["loop_s"], run["steps"]
+    rows = [("whole run", f"{whole:8.3f} s   ({steps} steps, {run['iterations_mean']:.3f} iterations per "
                           f"step, initialization {run['init_s']:.2f} s)"),
             ("real-time factor", f"{rtf:8.3f}     target <= {MULTIDOMAIN_RTF_TARGET}: "
                                  f"{'PASS' if rtf <= MULTIDOMAIN_RTF_TARGET else 'FAIL'} (the published "
-                                 "co-simulation: about 300)")]
+                                 "co-simulation: about 300)"),
+            ("time loop", f"{loop:8.3f} s   {loop / steps * 1e6:6.0f} us per step")]
     for name, seconds in sorted(run["spent_s"].items(), key=lambda item: -item[1]):
-        rows.append((f"  {name}", f"{seconds:8.3f} s   {seconds / whole:5.1%}   "
-                                  f"{seconds / run['steps'] * 1e6:6.0f} us per step, "
-                                  f"{run['calls'][name] / run['steps']:.1f} FMI calls per step"))
-    own = whole - sum(run["spent_s"].values())
-    rows.append(("  master (the rest)", f"{own:8.3f} s   {own / whole:5.1%}   {own / run['steps'] * 1e6:6.0f} us per step"))
+        rows.append((f"  {name}", f"{seconds:8.3f} s   {seconds / loop:5.1%}   "
+                                  f"{seconds / steps * 1e6:6.0f} us per step, "
+                                  f"{run['calls'][name] / steps:.1f} FMI calls per step"))
+    own = loop - sum(run["spent_s"].values()) - run["timing_s"]
+    rows.append(("  master (the rest)", f"{own:8.3f} s   {own / loop:5.1%}   {own / steps * 1e6:6.0f} us per step   "
+                                        f"(less the timing's own {run['timing_s'] / steps * 1e6:.0f} us per step)"))
     table(rows)
     return rtf
 
