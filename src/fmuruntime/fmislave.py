@@ -35,6 +35,7 @@ import ctypes
 import math
 import traceback
 from dataclasses import dataclass
+from operator import itemgetter
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -104,6 +105,24 @@ class CalculatedParameter:
     depends_on: tuple[str, ...] = ()
 
 
+def _consecutive_runs(outputs: list[tuple[str, int]]) -> list[tuple[int, int, Callable[[dict], tuple]]]:
+    """(name, value reference) pairs as runs of consecutive references: (first, past the last, a
+    function of the outputs' dict giving their values in order), one slice of the table each.
+
+    >>> [(a, b, pick({"x": 1.0, "y": 2.0, "z": 3.0})) for a, b, pick in _consecutive_runs([("x", 4), ("y", 5), ("z", 9)])]
+    [(4, 6, (1.0, 2.0)), (9, 10, (3.0,))]
+    """
+    runs: list[list] = []
+    for name, vr in outputs:
+        if runs and runs[-1][1] == vr:
+            runs[-1][1] += 1
+            runs[-1][2].append(name)
+        else:
+            runs.append([vr, vr + 1, [name]])
+    return [(first, stop, itemgetter(*names) if len(names) > 1 else (lambda values, name=names[0]: (values[name],)))
+            for first, stop, names in runs]
+
+
 class ModelSlave(Fmi2Slave):
     """Base of the pantocat slaves: a model of the ``modelkit.model`` protocol behind a variable table.
 
@@ -171,6 +190,8 @@ class ModelSlave(Fmi2Slave):
         self._scalar_outputs: list[tuple[str, int]] = []       # Real outputs: (name, vr)
         self._vector_outputs: list[tuple[str, int]] = []       # sized Real outputs: (name, vr of [1])
         self._declare(self.VARIABLES)
+        self._scalar_runs = _consecutive_runs(self._scalar_outputs)
+        self._input_refs = frozenset(self._real_inputs)
         self._feedthrough = any(self.direct_dependencies.values())
         self.add_parameters(limits={name: limit for name, (limit, _) in self.LIMITS.items()})
 
@@ -450,7 +471,7 @@ class ModelSlave(Fmi2Slave):
             if self.phase != STEPPING:
                 raise SlaveError(f"doStep called in the {self.phase} phase (call exitInitializationMode first)")
             t, h = float(current_time), float(step_size)
-            if not (math.isfinite(h) and h > 0.0):
+            if not 0.0 < h < math.inf:  # (NaN too)
                 raise SlaveError(f"communication step size must be positive and finite (got {step_size!r})")
             if abs(t - self.time) > 1e-9 * max(1.0, abs(t)):
                 self.warn_once("time", f"doStep at t = {t!r} s, but the FMU is at t = {self.time!r} s "
@@ -494,13 +515,12 @@ class ModelSlave(Fmi2Slave):
         return self._guard("getString", super().get_string, vrs)
 
     def set_real(self, vrs, values):
-        try:  # inputs, set at every step: straight to the values (_set_input, inlined)
-            names = list(map(self._real_inputs.__getitem__, vrs))
-        except KeyError:  # not only inputs: the general path says which
+        if not self._input_refs.issuperset(vrs):  # not only inputs: the general path says which
             return self._guard("setReal", super().set_real, vrs, values)
-        by_name, table = self.values, self.real_values
-        for vr, name, value in zip(vrs, names, values):
-            by_name[name] = table[vr] = float(value)
+        # inputs, set at every step: straight to the values (_set_input, inlined)
+        by_name, table, names = self.values, self.real_values, self._real_inputs
+        for vr, value in zip(vrs, values):
+            by_name[names[vr]] = table[vr] = float(value)
         self._dirty = True
         return None
 
@@ -586,8 +606,8 @@ class ModelSlave(Fmi2Slave):
 
     def _publish(self, outputs: dict) -> None:
         table = self.real_values
-        for name, vr in self._scalar_outputs:
-            table[vr] = outputs[name]
+        for start, stop, pick in self._scalar_runs:
+            table[start:stop] = pick(outputs)
         for name, first in self._vector_outputs:
             values = outputs[name]
             table[first:first + len(values)] = values
