@@ -3,10 +3,10 @@
 ``scenarios/en50318_250kmh.ssd`` run on two stub FMUs (``tests/toy_models/stub_fmu``: the
 Catenary's and the Pantograph's variables over next to no arithmetic, built here with
 ``pantocat.fmubuild``): its time loop per step is the co-simulation's overhead alone (the
-master, fmpy and ctypes, pythonfmu's wrapper, the slaves' runtime), with the same connections,
-recorded variables, algorithm and settings. Counted in the time loop only (``iterate_steps``):
-the FMI calls per step by function and the time in them (``master.fmi2.Slave._call``, as
-section 9 times the FMUs); the master's own time is the rest.
+master, ctypes, pythonfmu's wrapper, the slaves' runtime), with the same connections, recorded
+variables, algorithm and settings. Counted in the time loop only (``iterate_steps``): the FMI
+calls per step by function and the time in them (``master.fmi2.Slave._call``, as section 9
+times the FMUs); the master's own time is the rest, less what the timing itself costs.
 """
 from __future__ import annotations
 
@@ -20,14 +20,15 @@ SCENARIO = ROOT / "scenarios" / "en50318_250kmh.ssd"
 TOY = ROOT / "tests" / "toy_models"
 STOP_TIME_S = 1.0
 REPEATS = 7
-# the scenario's FMUs and the stubs that stand in for them
-STUB_FOR = {"Catenary": "StubCatenary", "Pantograph": "StubPantograph"}
+# the scenario's FMUs and the stubs that stand in for them: (model identifier, slave script)
+STUB_FOR = {"Catenary": ("StubCatenary", "stub_fmu/fmu/stub_catenary_slave.py"),
+            "Pantograph": ("StubPantograph", "stub_fmu/fmu/stub_pantograph_slave.py")}
 
 
 def stub_specs():
     from pantocat import fmubuild
-    return [fmubuild.ModelSpec(stub, f"stub_fmu/fmu/{stub.replace('Stub', 'stub_').lower()}_slave.py", ("stub_fmu",),
-                               (), (), "stub_fmu/fmu/README.md", root=TOY) for stub in STUB_FOR.values()]
+    return [fmubuild.ModelSpec(stub, slave, ("stub_fmu",), (), (), "stub_fmu/fmu/README.md", root=TOY)
+            for stub, slave in STUB_FOR.values()]
 
 
 def stub_scenario(folder: Path) -> Path:
@@ -37,7 +38,7 @@ def stub_scenario(folder: Path) -> Path:
     for spec in stub_specs():
         fmubuild.build(spec, folder / "fmus")
     text = SCENARIO.read_text(encoding="utf-8")
-    for name, stub in STUB_FOR.items():
+    for name, (stub, _slave) in STUB_FOR.items():
         source = f'source="../fmus/{name}.fmu"'
         if text.count(source) != 1:
             raise RuntimeError(f"{SCENARIO}: expected one component with {source}")
