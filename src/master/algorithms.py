@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from math import isfinite
 from dataclasses import dataclass
+from math import isfinite
 from operator import itemgetter, mul
 from typing import Any, Collection, Sequence
 
@@ -451,8 +451,8 @@ class Iterated(Algorithm):
         self.history_times: deque[float] = deque(maxlen=points)
         self.history_values = [deque(maxlen=points) for _ in self.extrapolated]  # per extrapolated input
         self.spacings: deque[float] = deque(maxlen=points - 1)  # between the points of history_times
-        # per slave, for the Gauss–Seidel sweep: the sources stepped before it, its fresh links
-        # (the sweep's plan: per slave in order, (its index as a target list, the slave, its fresh links))
+        # the Gauss–Seidel sweep's plan: per slave in order, (its index as a list of targets, the Slave,
+        # its fresh links, their sources: stepped before it)
         self._sweep_plan = []
         for slave in self.order:
             idx = [i for i, link in enumerate(links) if link.target == slave

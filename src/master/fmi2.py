@@ -13,10 +13,11 @@ Method names are the standard's (``instantiate``, ``setupExperiment``, ``doStep`
 - access by variable name, and :class:`Refs` (value references grouped by type)
   for the per-step exchange;
 - the calls of every step (``fmi2DoStep``, ``fmi2GetReal``, ``fmi2SetReal`` and the FMU
-  state's three) made on the library's functions directly, with the C arrays of each
-  :class:`Refs` made once: fmpy's methods build argument arrays and pass through two
-  layers of Python per call (about 3 us a call, measured), which a co-simulation step of
-  six calls pays in full (``benchmarks/fmi_overhead.py``).
+  state's three) made on the library's functions directly, with the C arguments (the arrays
+  of each :class:`Refs`) made once: fmpy's method layer and ctypes' argument conversions
+  cost about 0.6 us a call (0.2 and 0.4 us, measured on a pythonfmu FMU whose call takes
+  1.4 us), which a co-simulation step of six calls pays every time
+  (``benchmarks/fmi_overhead.py`` counts them).
 """
 from __future__ import annotations
 
@@ -330,10 +331,7 @@ class Slave:
         if last is not None and last[0] is refs:
             return last[1]
         if refs.only_real:
-            values = refs.real_values
-            self._call("fmi2GetReal", self._functions["fmi2GetReal"], self._component, refs.real_vr,
-                       refs.real_count, values)
-            out = values[:]
+            out = self._get_reals(refs)
         elif refs.single is not None:
             type_, _positions, vrs = refs.single
             out = self._get_group(refs, type_, vrs)
@@ -345,27 +343,31 @@ class Slave:
         self._last_read = (refs, out)
         return out
 
+    def _get_reals(self, refs: Refs) -> list:
+        values = refs.real_values
+        self._call("fmi2GetReal", self._functions["fmi2GetReal"], self._component, refs.real_vr,
+                   refs.real_count, values)
+        return values[:]
+
+    def _set_reals(self, refs: Refs, values: Sequence) -> None:
+        refs.real_values[:] = values
+        self._call("fmi2SetReal", self._functions["fmi2SetReal"], self._component, refs.real_vr,
+                   refs.real_count, refs.real_values)
+
     def _get_group(self, refs: Refs, type_: str, vrs) -> list:
         if type_ == "Real":
-            values = refs.real_values
-            self._call("fmi2GetReal", self._functions["fmi2GetReal"], self._component, refs.real_vr,
-                       refs.real_count, values)
-            return values[:]
+            return self._get_reals(refs)
         return self._convert(type_, self._call(f"fmi2Get{_fmi_type(type_)}", getattr(self._fmu, Refs._GET[type_]),
                                                vrs))
 
     def setValues(self, refs: Refs, values: Sequence) -> None:
         if refs.only_real:
-            refs.real_values[:] = values
-            self._call("fmi2SetReal", self._functions["fmi2SetReal"], self._component, refs.real_vr,
-                       refs.real_count, refs.real_values)
+            self._set_reals(refs, values)
             return
         for type_, positions, vrs in refs.groups:
             chosen = [values[p] for p in positions] if refs.single is None else values
             if type_ == "Real":
-                refs.real_values[:] = chosen
-                self._call("fmi2SetReal", self._functions["fmi2SetReal"], self._component, refs.real_vr,
-                           refs.real_count, refs.real_values)
+                self._set_reals(refs, chosen)
                 continue
             if type_ == "Boolean":
                 chosen = [1 if v else 0 for v in chosen]
