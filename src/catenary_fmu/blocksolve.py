@@ -44,20 +44,25 @@ def _quarter(m, y0, y1, y2, y3):  # pragma: no cover - compiled
             m[0, 3] * y0 + m[1, 3] * y1 + m[2, 3] * y2 + m[3, 3] * y3)
 
 
-@njit(cache=True, boundscheck=False)
-def solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b,
-               x):  # pragma: no cover - compiled
-    """x = A⁻¹ b with A = L D U: forward y_i = b_i − L_i y_{i−1}, backward x_i = D_i⁻¹ y_i − U_i x_{i+1}.
+@njit(cache=True, inline="always")
+def _block_max(x, p):  # pragma: no cover - compiled
+    """max |x[p:p+8]|."""
+    return max(max(max(abs(x[p]), abs(x[p + 1])), max(abs(x[p + 2]), abs(x[p + 3]))),
+               max(max(abs(x[p + 4]), abs(x[p + 5])), max(abs(x[p + 6]), abs(x[p + 7]))))
 
-    The factors as :meth:`BlockTridiagonal.factors` packs them: each block's two diagonal
-    quarters (vertical, lateral), transposed, (nb, 2, 4, 4); the two cross quarters (vertical
-    rows × lateral columns, then lateral × vertical) only of the blocks that have them, at
-    ``cross[i]`` (−1 for none). A quarter's product is added after the diagonal quarter's.
-    """
+
+@njit(cache=True, inline="always")
+def _solve_blocks(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b, x, first, last,
+                  local):  # pragma: no cover - compiled
+    """The sweeps of :func:`solve_into` (``local`` False: every block, ``first`` = 0) or of
+    :func:`solve_local_into`; returns the blocks written, (start, end)."""
     nb = lower.shape[0]
+    q = first * 8
     for r in range(8):
-        x[r] = b[r]
-    for i in range(1, nb):
+        x[q + r] = b[q + r]
+    peak = _block_max(x, q) if local else 0.0
+    end = nb
+    for i in range(first + 1, nb):
         p = (i - 1) * 8
         y0, y1, y2, y3, y4, y5, y6, y7 = x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5], x[p + 6], x[p + 7]
         s0, s1, s2, s3 = _quarter(lower[i, 0], y0, y1, y2, y3)
@@ -71,10 +76,21 @@ def solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross,
         q = p + 8
         x[q], x[q + 1], x[q + 2], x[q + 3] = b[q] - s0, b[q + 1] - s1, b[q + 2] - s2, b[q + 3] - s3
         x[q + 4], x[q + 5], x[q + 6], x[q + 7] = b[q + 4] - l0, b[q + 5] - l1, b[q + 6] - l2, b[q + 7] - l3
+        if local:
+            size = _block_max(x, q)
+            peak = max(peak, size)
+            if i > last and size <= NEGLIGIBLE * peak:
+                end = i + 1  # y beyond block i taken as zero
+                break
     z0 = z1 = z2 = z3 = z4 = z5 = z6 = z7 = 0.0  # x_{i+1}, zero beyond the last block
-    for i in range(nb - 1, -1, -1):
+    peak = 0.0
+    start = 0
+    for i in range(end - 1, -1, -1):
         p = i * 8
-        y0, y1, y2, y3, y4, y5, y6, y7 = x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5], x[p + 6], x[p + 7]
+        if i >= first:
+            y0, y1, y2, y3, y4, y5, y6, y7 = x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5], x[p + 6], x[p + 7]
+        else:  # the forward sweep's y is zero before the load
+            y0 = y1 = y2 = y3 = y4 = y5 = y6 = y7 = 0.0
         a0, a1, a2, a3 = _quarter(diag_inv[i, 0], y0, y1, y2, y3)
         c0, c1, c2, c3 = _quarter(upper[i, 0], z0, z1, z2, z3)
         s0, s1, s2, s3 = a0 - c0, a1 - c1, a2 - c2, a3 - c3
@@ -91,6 +107,45 @@ def solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross,
             l0, l1, l2, l3 = l0 + (a0 - c0), l1 + (a1 - c1), l2 + (a2 - c2), l3 + (a3 - c3)
         z0, z1, z2, z3, z4, z5, z6, z7 = s0, s1, s2, s3, l0, l1, l2, l3
         x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5], x[p + 6], x[p + 7] = z0, z1, z2, z3, z4, z5, z6, z7
+        if local and i < first:
+            size = _block_max(x, p)
+            peak = max(peak, size)
+            if size <= NEGLIGIBLE * peak:
+                start = i
+                break
+    return start, end
+
+
+@njit(cache=True, boundscheck=False)
+def solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b,
+               x):  # pragma: no cover - compiled
+    """x = A⁻¹ b with A = L D U: forward y_i = b_i − L_i y_{i−1}, backward x_i = D_i⁻¹ y_i − U_i x_{i+1}.
+
+    The factors as :meth:`BlockTridiagonal.factors` packs them: each block's two diagonal
+    quarters (vertical, lateral), transposed, (nb, 2, 4, 4); the two cross quarters (vertical
+    rows × lateral columns, then lateral × vertical) only of the blocks that have them, at
+    ``cross[i]`` (−1 for none). A quarter's product is added after the diagonal quarter's.
+    """
+    _solve_blocks(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b, x, 0, 0, False)
+
+
+@njit(cache=True, boundscheck=False)
+def solve_local_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b, first, last,
+                     x, window):  # pragma: no cover - compiled
+    """x = A⁻¹ b for a load b that is zero outside blocks ``first``..``last``, where x matters.
+
+    The catenary's effective matrices (mass-dominated at the time steps used) spread a local
+    load over a few dozen blocks: its response decays by about a decade per block, and a whole
+    solve of a unit load spends most of its time on subnormal numbers (some hundred cycles
+    each on x86). Here both sweeps start at the load and stop at the first block whose
+    values are all below NEGLIGIBLE times the largest so far; the blocks beyond are zero,
+    as they are in the whole solve but for that negligible part (the rounding of the solve
+    itself is 1e-16). Writes entries ``window[0]``..``window[1] − 1`` of ``x`` (whole blocks)
+    and leaves the rest of ``x`` as it was.
+    """
+    start, end = _solve_blocks(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b, x,
+                               first, last, True)
+    window[0], window[1] = start * 8, end * 8
 
 
 def _diagonal_quarters(factor: np.ndarray) -> np.ndarray:

@@ -26,11 +26,11 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
 
 from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink
 from . import kernels
+from .blocksolve import BLOCK, solve_local_into
 from .kernels import hermite
 from .geometry import CONTACT_V, CONTACT_VSLOPE, CONTACT_W, CONTACT_WSLOPE
 from .statics import StaticShape, factorize
@@ -76,11 +76,17 @@ class ContactResult(NamedTuple):
 @dataclass(frozen=True)
 class _ContactElement:
     """What the reduced system needs of one contact-wire element, computed when the pantograph enters it."""
+    bounds: tuple[float, float]  # (x₀, x₁) of the element
     dofs: np.ndarray          # (w₀, w₀', w₁, w₁') of the contact wire, then its (v₀, v₀', v₁, v₁')
     geometry: np.ndarray      # (x₀, length, stagger₀, stagger₁, static shape at the four w unknowns)
-    columns: np.ndarray       # K_eff⁻¹ e_k for the four w unknowns, (4, n)
+    first_columns: np.ndarray   # K_eff⁻¹ e_k for the first node's w, w', (2, n), zero outside ``window``
+    second_columns: np.ndarray  # the same for the second node
+    window: np.ndarray        # entries where the four columns may be non-zero, [start, end)
     dropper_coupling: np.ndarray  # b_j · K_eff⁻¹ e_k, (4, n_droppers)
     self_block: np.ndarray    # e_l · K_eff⁻¹ e_k, (4, 4)
+
+
+NODES_KEPT = 4  # contact-wire nodes whose columns are kept (the element's two, and the two before)
 
 
 _NO_SLACK = np.zeros(0, dtype=np.int64)  # the slack droppers of a state with none (never written: size 0)
@@ -107,13 +113,19 @@ class CatenaryDynamics:
         self._matrices = tuple(kernels.by_diagonals(m, n) for m in (structure.mass, structure.stiffness,
                                                                        self._damping))
         top, bottom = structure.dropper_top, structure.dropper_bottom
-        self._dropper_columns = self.factor.solve_columns(structure.dropper_pattern())  # (nd, n)
+        self.n_solves = 0  # whole solves (one a step)
+        self.n_local_solves = 0  # local ones (solve_local_into): dropper and contact columns
+        self.n_predictions = 0
+        self._unit = np.zeros(n)  # a load for local solves, zero between them
+        self._dropper_columns, self._dropper_windows = np.zeros((nd, n)), np.empty((nd, 2), np.int64)
+        for j in range(nd):
+            self._local_solve((top[j], bottom[j]), (-1.0, 1.0), self._dropper_columns[j], self._dropper_windows[j])
         self._dropper_coupling = self._dropper_columns[:, bottom] - self._dropper_columns[:, top]
         # What kernels.step takes that stays the same from step to step, in its order.
         self._constants = (self._coefficients, self.load, *self._matrices[0], *self._matrices[1],
                            *self._matrices[2], self._damping is not None, structure.layout.x, *self.factor.factors,
                            top, bottom, shape.dropper_preload, structure.dropper_stiffness, self._dropper_columns,
-                           self._dropper_coupling, structure.droppers_linear)
+                           self._dropper_coupling, structure.droppers_linear, self._dropper_windows)
         # Work space of kernels.step: d̃, ṽ, a product's operand, r (kept: they are the last
         # prediction's), the start load, the active set's scratch, slack droppers and corrections,
         # shape functions, results.
@@ -121,12 +133,11 @@ class CatenaryDynamics:
         self._scratch, self._new_slack = np.empty((2, nd)), np.empty(nd, np.int64)
         self._slack, self._correction = np.empty(nd, np.int64), np.empty(nd)
         self._shape, self._result = np.empty(4), np.empty(6)
-        self._node_columns: OrderedDict[int, np.ndarray] = OrderedDict()
+        # Columns of the last NODES_KEPT contact-wire nodes, by node: a slot of _node_columns each.
+        self._node_columns, self._node_windows = np.zeros((NODES_KEPT, 2, n)), np.zeros((NODES_KEPT, 2), np.int64)
+        self._slot_of_node: OrderedDict[int, int] = OrderedDict()
         self._element: _ContactElement | None = None
-        self._element_index = -1
         self._last_prediction = None
-        self.n_solves = 0
-        self.n_predictions = 0
 
     # -- matrix products -------------------------------------------------------------------
     def mass_times(self, x):
@@ -153,35 +164,57 @@ class CatenaryDynamics:
         return dofs, hermite(xi, lay.x[e + 1] - lay.x[e])
 
     def _contact_element(self, x_track: float) -> _ContactElement:
+        element = self._element
+        if element is not None and element.bounds[0] <= x_track <= element.bounds[1]:
+            return element
         lay = self.structure.layout
-        e = self._element_index
-        if not (e >= 0 and lay.x[e] <= x_track <= lay.x[e + 1]):
-            e, _ = lay.element_at(x_track)
-            dofs, _ = self.contact_interpolation(x_track)
-            columns = np.vstack([self._columns_of_node(e), self._columns_of_node(e + 1)])
-            st = self.structure
-            geometry = np.concatenate([[lay.x[e], lay.x[e + 1] - lay.x[e], lay.stagger[e], lay.stagger[e + 1]],
-                                       self.shape.displacement[dofs]])
-            self._element = _ContactElement(
-                dofs=np.concatenate([dofs, dofs + (CONTACT_V - CONTACT_W)]), geometry=geometry, columns=columns,
-                dropper_coupling=np.ascontiguousarray(columns[:, st.dropper_bottom] - columns[:, st.dropper_top]),
-                self_block=np.ascontiguousarray(columns[:, dofs]))
-            self._element_index = e
+        e, _ = lay.element_at(x_track)
+        first, second = self._slot(e), self._slot(e + 1)
+        dofs = np.array([lay.dof(e, CONTACT_W), lay.dof(e, CONTACT_WSLOPE),
+                         lay.dof(e + 1, CONTACT_W), lay.dof(e + 1, CONTACT_WSLOPE)])
+        windows = self._node_windows[[first, second]]
+        st = self.structure
+        coupling, self_block = np.empty((4, st.dropper_top.size)), np.empty((4, 4))
+        kernels.element_couplings(self._node_columns[first], self._node_columns[second], st.dropper_top,
+                                  st.dropper_bottom, dofs, coupling, self_block)
+        x0, x1 = float(lay.x[e]), float(lay.x[e + 1])
+        self._element = _ContactElement(
+            bounds=(x0, x1), dofs=np.concatenate([dofs, dofs + (CONTACT_V - CONTACT_W)]),
+            geometry=np.concatenate([[x0, x1 - x0, lay.stagger[e], lay.stagger[e + 1]], self.shape.displacement[dofs]]),
+            first_columns=self._node_columns[first], second_columns=self._node_columns[second],
+            window=np.array([windows[:, 0].min(), windows[:, 1].max()]), dropper_coupling=coupling,
+            self_block=self_block)
         return self._element
 
-    def _columns_of_node(self, node: int) -> np.ndarray:
-        """K_eff⁻¹ e for the contact wire's vertical displacement and slope at ``node``, (2, n)."""
-        cols = self._node_columns.get(node)
-        if cols is None:
-            lay = self.structure.layout
-            unit = sp.csc_matrix(([1.0, 1.0], ([lay.dof(node, CONTACT_W), lay.dof(node, CONTACT_WSLOPE)], [0, 1])),
-                                 shape=(self.structure.n_dofs, 2))
-            cols = self.factor.solve_columns(unit)
-            self.n_solves += 2
-            self._node_columns[node] = cols
-            if len(self._node_columns) > 4:
-                self._node_columns.popitem(last=False)
-        return cols
+    def _slot(self, node: int) -> int:
+        """The slot of ``self._node_columns`` holding K_eff⁻¹ e for the contact wire's vertical
+        displacement and slope at ``node``, solved into the oldest slot if not held."""
+        slot = self._slot_of_node.get(node)
+        if slot is not None:
+            self._slot_of_node.move_to_end(node)
+            return slot
+        if len(self._slot_of_node) < NODES_KEPT:
+            slot = len(self._slot_of_node)
+        else:
+            _, slot = self._slot_of_node.popitem(last=False)
+        lay, columns, window = self.structure.layout, self._node_columns[slot], self._node_windows[slot]
+        columns[:, window[0]:window[1]] = 0.0
+        column_window = np.empty(2, np.int64)
+        for k, component in enumerate((CONTACT_W, CONTACT_WSLOPE)):
+            self._local_solve((lay.dof(node, component),), (1.0,), columns[k], column_window)
+            window[:] = column_window if k == 0 else (min(window[0], column_window[0]),
+                                                      max(window[1], column_window[1]))
+        self._slot_of_node[node] = slot
+        return slot
+
+    def _local_solve(self, dofs, values, out: np.ndarray, window: np.ndarray) -> None:
+        """K_eff⁻¹ b for the load b of ``values`` at ``dofs`` (all in one block) into ``out``, which
+        must be zero outside the window it gets (``window``): :func:`blocksolve.solve_local_into`."""
+        unit, block = self._unit, dofs[0] // BLOCK
+        unit[list(dofs)] = values
+        solve_local_into(*self.factor.factors, unit, block, block, out, window)
+        unit[list(dofs)] = 0.0
+        self.n_local_solves += 1
 
     def wire_height(self, displacement: np.ndarray, x_track: float) -> float:
         dofs, shape = self.contact_interpolation(x_track)
@@ -218,7 +251,8 @@ class CatenaryDynamics:
         result = self._result
         ns = kernels.step(state.displacement, state.velocity, state.acceleration, state.contact_force,
                           state.contact_position, predict, ns, self._slack, self._correction, *self._constants,
-                          element.dofs, element.columns, element.dropper_coupling, element.self_block,
+                          element.dofs, element.first_columns, element.second_columns, element.window,
+                          element.dropper_coupling, element.self_block,
                           element.geometry, x_contact, head_free, head_compliance, self.contact_stiffness,
                           self.max_active_set_iterations, self._d_pred, self._v_pred, self._operand, self._rhs,
                           self._start_load, self._scratch, self._new_slack, self._shape, d1, v1, a1, result)

@@ -201,21 +201,41 @@ def resolve_contact(d0, top, bottom, preload, kd, dropper_coupling, droppers_lin
 
 
 @njit(cache=True, boundscheck=False)
-def add_response(d1, weighted_force, shape, element_columns, ns, slack, correction, w,
-                 dropper_columns):  # pragma: no cover - compiled
+def add_response(d1, weighted_force, shape, first_columns, second_columns, element_window, ns, slack, correction, w,
+                 dropper_columns, dropper_windows):  # pragma: no cover - compiled
     """d₁ += w f Σ_k N_k g_k + Σ_slack w c_j g_j: the response to the contact force and the slack
-    droppers' corrections (``weighted_force`` = w f), the contact's four columns in one pass."""
+    droppers' corrections (``weighted_force`` = w f), the contact's four columns (``first_columns``,
+    ``second_columns``: those of the element's two nodes) in one pass.
+
+    Each column is zero outside its window (:func:`blocksolve.solve_local_into`), so only the
+    window is added: ``element_window`` for the element's four, ``dropper_windows[j]`` for g_j.
+    """
     if weighted_force != 0.0:  # a zero N_k adds zeros
         w0, w1, w2, w3 = (weighted_force * shape[0], weighted_force * shape[1], weighted_force * shape[2],
                           weighted_force * shape[3])
-        g0, g1, g2, g3 = element_columns[0], element_columns[1], element_columns[2], element_columns[3]
-        for i in range(d1.size):
+        g0, g1, g2, g3 = first_columns[0], first_columns[1], second_columns[0], second_columns[1]
+        for i in range(element_window[0], element_window[1]):
             d1[i] = d1[i] + w0 * g0[i] + w1 * g1[i] + w2 * g2[i] + w3 * g3[i]
     for p in range(ns):
+        j = slack[p]
         weight = w * correction[p]
-        column = dropper_columns[slack[p]]
-        for i in range(d1.size):
+        column = dropper_columns[j]
+        for i in range(dropper_windows[j, 0], dropper_windows[j, 1]):
             d1[i] += weight * column[i]
+
+
+@njit(cache=True, boundscheck=False)
+def element_couplings(first_columns, second_columns, top, bottom, dofs, dropper_coupling,
+                      self_block):  # pragma: no cover - compiled
+    """Of the contact element's four columns g_k (those of its two nodes): b_j · g_k into
+    ``dropper_coupling`` (4, n_droppers) and g_k at the element's four unknowns ``dofs`` into
+    ``self_block`` (4, 4)."""
+    for k in range(4):
+        g = first_columns[k] if k < 2 else second_columns[k - 2]
+        for j in range(top.size):
+            dropper_coupling[k, j] = g[bottom[j]] - g[top[j]]
+        for m in range(4):
+            self_block[k, m] = g[dofs[m]]
 
 
 @njit(cache=True, boundscheck=False)
@@ -247,7 +267,8 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
          damping_offsets, damping_values, damped, node_x, lower, diag_inv, upper, lower_cross,
          diag_inv_cross, upper_cross, cross,
          top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
-         element_dofs, element_columns, element_dropper_coupling, element_self_block, element_geometry,
+         dropper_windows, element_dofs, first_columns, second_columns, element_window, element_dropper_coupling,
+         element_self_block, element_geometry,
          x_contact, head_free, head_compliance, kc, max_iterations,
          d_pred, v_pred, work, rhs, start_load, scratch, new_slack, shape, d1, v1, a1,
          result):  # pragma: no cover - compiled
@@ -260,7 +281,8 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
     ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
     ``element_dofs`` = the contact wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element
     under ``x_contact``, ``element_geometry`` = (x₀, length, stagger₀, stagger₁, static heights at
-    the four w unknowns). Returns the number of slack droppers; ``result`` = (contact force, wire
+    the four w unknowns); ``first_columns``, ``second_columns``, ``element_window`` its columns as
+    :func:`add_response` takes them. Returns the number of slack droppers; ``result`` = (contact force, wire
     height, head height, iterations or −1 if unsettled, uplift, lateral position).
     """
     h, beta, gamma, alpha_f, w = coefficients[0], coefficients[1], coefficients[2], coefficients[4], coefficients[7]
@@ -281,7 +303,8 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
     ns = resolve_contact(d1, top, bottom, preload, kd, dropper_coupling, droppers_linear, element_dofs,
                           element_dropper_coupling, element_self_block, shape, head_free, head_compliance, kc, w,
                           contact_force > 0.0, max_iterations, slack, ns, correction, scratch, new_slack, result)
-    add_response(d1, w * result[0], shape, element_columns, ns, slack, correction, w, dropper_columns)
+    add_response(d1, w * result[0], shape, first_columns, second_columns, element_window, ns, slack, correction, w,
+                 dropper_columns, dropper_windows)
     correct(d1, d_pred, v_pred, beta, gamma, h, v1, a1)
 
     static = 0.0
