@@ -327,3 +327,40 @@ def test_block_tridiagonal_solve_of_the_assembled_matrix_equals_a_sparse_lu(full
     k_eff = (4e6 * s.mass + s.stiffness).tocsc()
     rhs = np.random.default_rng(3).normal(size=(s.n_dofs, 2))
     assert np.allclose(BlockTridiagonal(k_eff).solve(rhs), spla.splu(k_eff).solve(rhs), rtol=1e-10, atol=1e-14)
+
+
+def test_chain_storage_products_equal_scipys(full):
+    """M x and K x of the assembled catenary (droppers and steady arms as point entries) in chain
+    storage against scipy's CSR products, and the storage refuses what it cannot hold."""
+    from catenary_fmu.chains import by_chains, multiply_into
+    _, s, _ = full
+    x = np.random.default_rng(5).normal(size=s.n_dofs)
+    out, work = np.empty(s.n_dofs), np.empty((2, s.n_dofs + 16))
+    for matrix in (s.mass, s.stiffness, (0.3 * s.mass + 1e-3 * s.stiffness).tocsr()):
+        multiply_into(by_chains(matrix), x, work, out)
+        expected = matrix @ x
+        assert np.abs(out - expected).max() <= 1e-14 * np.abs(expected).max()
+    stray = s.mass.tolil()
+    stray[0, 10] = stray[10, 0] = 1.0  # messenger displacement to the next position's contact wire
+    with pytest.raises(ValueError, match=r"entry \(0, 10\) couples different pairs"):
+        by_chains(stray.tocsr())
+
+
+def test_local_solve_of_a_point_load_equals_the_whole_solve(full):
+    """solve_local_into: the response to unit loads (contact wire, messenger slope, a steady arm's
+    lateral unknown, the first and last position) on a window of the line, equal to the whole solve
+    to 1e-28 of its peak (the part cut off, below 1e-30 of it where cut, grows a little on the way
+    back) and exactly zero outside the window."""
+    from catenary_fmu.blocksolve import BlockTridiagonal, solve_local_into, solve_into
+    _, s, _ = full
+    factor = BlockTridiagonal((2e6 * s.mass + s.stiffness).tocsr())
+    arm = int(s.arm_nodes[2])
+    n = s.n_dofs
+    for dof in (8 * 40 + CONTACT_W, 8 * 41 + MESSENGER_WSLOPE, 8 * arm + CONTACT_V, CONTACT_WSLOPE, n - 8 + CONTACT_W):
+        unit, whole, local, window = np.zeros(n), np.empty(n), np.zeros(n), np.empty(2, np.int64)
+        unit[dof] = 1.0
+        solve_into(*factor.factors, unit, whole)
+        solve_local_into(*factor.factors, unit, dof // 8, dof // 8, local, window)
+        assert window[0] <= dof < window[1] and window[1] - window[0] < n // 4
+        assert np.abs(local - whole).max() <= 1e-28 * np.abs(whole).max()
+        assert not local[:window[0]].any() and not local[window[1]:].any()

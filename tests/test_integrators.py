@@ -6,7 +6,7 @@ import pytest
 import scipy.sparse as sp
 
 import catenary_fmu
-from catenary_fmu import kernels
+from catenary_fmu import chains, kernels
 from modelkit.integrators import GeneralizedAlpha, energy, sdof_response
 
 
@@ -82,29 +82,50 @@ def test_rayleigh_damping_dissipates_with_newmark(small_catenary_params):
     assert e[-1] < 0.95 * e[0]
 
 
-@pytest.mark.parametrize("name,damped", [("hht", True), ("houbolt", False), ("newmark", True)])
-def test_compiled_step_algebra_matches_the_reference_integrator(name, damped):
+def chain_matrix(rng, n_positions, points):
+    """A random symmetric matrix in the catenary's chain structure (:mod:`catenary_fmu.chains`):
+    2×2 pairs coupled to the same pair of the neighbouring positions, plus ``points`` entries
+    joining different pairs of one position."""
+    n = 8 * n_positions
+    dense = np.zeros((n, n))
+    for j in range(n):
+        for col in range(max(0, (j & ~1) - 8), min(n, (j & ~1) + 10)):
+            if (col % 8) // 2 == (j % 8) // 2:
+                dense[j, col] = rng.uniform(-1, 1)
+    for _ in range(points):
+        i, r, c = rng.integers(n_positions), rng.integers(8), rng.integers(8)
+        if r // 2 != c // 2:
+            dense[8 * i + r, 8 * i + c] = rng.uniform(-1, 1)
+    dense = dense + dense.T + 20 * np.eye(n)
+    return sp.csr_matrix(dense)
+
+
+@pytest.mark.parametrize("name,damping", [("hht", (0.3, 0.01)), ("houbolt", (0.0, 0.0)), ("newmark", (0.5, 0.0)),
+                                          ("newmark", (0.0, 0.02))])
+def test_compiled_step_algebra_matches_the_reference_integrator(name, damping):
+    """predict_rhs (the Rayleigh damping folded into the products of M and K) and correct against
+    GeneralizedAlpha's rhs and correct with scipy's products and C = a M + b K."""
     rng = np.random.default_rng(7)
     n = 40
-    a_ = sp.random(n, n, density=0.1, random_state=1)
-    stiffness = (a_ @ a_.T + sp.eye(n)).tocsr()
-    mass = sp.diags(rng.uniform(1, 2, n)).tocsr() + sp.csr_matrix(([0.1, 0.1], ([0, 1], [1, 0])), shape=(n, n))
-    damping = (0.3 * mass + 0.01 * stiffness).tocsr() if damped else None
+    stiffness, mass = chain_matrix(rng, n // 8, 6), chain_matrix(rng, n // 8, 3)
+    a_r, b_r = damping
+    damped = a_r != 0 or b_r != 0
+    damping_matrix = (a_r * mass + b_r * stiffness).tocsr()
     s = GeneralizedAlpha.named(name, 1e-3)
     d, v, a, f1, f0 = (rng.normal(size=n) for _ in range(5))
     dp, vp = s.predict(d, v, a)
-    expected = s.rhs(mass.__matmul__, damping.__matmul__ if damped else None, stiffness.__matmul__,
+    expected = s.rhs(mass.__matmul__, damping_matrix.__matmul__ if damped else None, stiffness.__matmul__,
                      d, v, a, dp, vp, f1, f0)
     c_m, c_c, c_k = s.effective_coefficients()
-    coefficients = np.array([s.h, s.beta, s.gamma, s.alpha_m, s.alpha_f, c_m, c_c, c_k])
-    out = [np.empty(n) for _ in range(4)]
-    kernels.predict_rhs(d, v, a, f1, f0, coefficients, kernels.by_diagonals(mass, n),
-                        kernels.by_diagonals(stiffness, n), kernels.by_diagonals(damping, n), damped, *out)
-    assert np.allclose(out[0], dp, rtol=1e-14) and np.allclose(out[1], vp, rtol=1e-14)
-    assert np.allclose(out[3], expected, rtol=1e-12, atol=1e-9)
+    coefficients = np.array([s.h, s.beta, s.gamma, s.alpha_m, s.alpha_f, c_m, c_c, c_k, a_r, b_r])
+    rhs = np.empty(n)
+    kernels.predict_rhs(d, v, a, f1, f0, coefficients, chains.by_chains(mass), chains.by_chains(stiffness),
+                        np.empty((4, n + 16)), rhs)
+    assert np.allclose(rhs, expected, rtol=1e-12, atol=1e-9 * np.abs(expected).max())
+    d1 = d + rng.normal(size=n) * 1e-3
     v1, a1 = np.empty(n), np.empty(n)
-    kernels.correct(d, dp, vp, s.beta, s.gamma, s.h, v1, a1)
-    ref_v, ref_a = s.correct(d, dp, vp)
+    kernels.correct(d1, d, v, a, s.beta, s.gamma, s.h, v1, a1)
+    ref_v, ref_a = s.correct(d1, dp, vp)
     assert np.allclose(v1, ref_v, rtol=1e-12) and np.allclose(a1, ref_a, rtol=1e-12)
 
 

@@ -31,6 +31,7 @@ from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink
 from . import kernels
 from .blocksolve import BLOCK, solve_local_into
+from .chains import PAD, by_chains
 from .kernels import hermite
 from .geometry import CONTACT_V, CONTACT_VSLOPE, CONTACT_W, CONTACT_WSLOPE
 from .statics import StaticShape, factorize
@@ -100,18 +101,17 @@ class CatenaryDynamics:
         self.contact_stiffness = contact_stiffness
         self.max_active_set_iterations = int(max_active_set_iterations)
         self.load = shape.constant_load(structure)
-        self._damping = structure.damping()
+        damping = structure.damping()
         c_m, c_c, c_k = scheme.effective_coefficients()
         k_eff = c_m * structure.mass + c_k * structure.stiffness
-        if self._damping is not None:
-            k_eff = k_eff + c_c * self._damping
+        if damping is not None:
+            k_eff = k_eff + c_c * damping
         self.factor = factorize(k_eff)
         self.force_weight = c_k
         self._coefficients = np.array([scheme.h, scheme.beta, scheme.gamma, scheme.alpha_m, scheme.alpha_f,
-                                       c_m, c_c, c_k])
+                                       c_m, c_c, c_k, *structure.rayleigh])
         n, nd = structure.n_dofs, structure.dropper_top.size
-        self._matrices = tuple(kernels.by_diagonals(m, n) for m in (structure.mass, structure.stiffness,
-                                                                       self._damping))
+        self._matrices = tuple(by_chains(m) for m in (structure.mass, structure.stiffness))
         top, bottom = structure.dropper_top, structure.dropper_bottom
         self.n_solves = 0  # whole solves (one a step)
         self.n_local_solves = 0  # local ones (solve_local_into): dropper and contact columns
@@ -122,14 +122,12 @@ class CatenaryDynamics:
             self._local_solve((top[j], bottom[j]), (-1.0, 1.0), self._dropper_columns[j], self._dropper_windows[j])
         self._dropper_coupling = self._dropper_columns[:, bottom] - self._dropper_columns[:, top]
         # What kernels.step takes that stays the same from step to step, in its order.
-        self._constants = (self._coefficients, self.load, *self._matrices[0], *self._matrices[1],
-                           *self._matrices[2], self._damping is not None, structure.layout.x, *self.factor.factors,
+        self._constants = (self._coefficients, self.load, *self._matrices, structure.layout.x, *self.factor.factors,
                            top, bottom, shape.dropper_preload, structure.dropper_stiffness, self._dropper_columns,
                            self._dropper_coupling, structure.droppers_linear, self._dropper_windows)
-        # Work space of kernels.step: d̃, ṽ, a product's operand, r (kept: they are the last
-        # prediction's), the start load, the active set's scratch, slack droppers and corrections,
-        # shape functions, results.
-        self._d_pred, self._v_pred, self._operand, self._rhs, self._start_load = (np.empty(n) for _ in range(5))
+        # Work space of kernels.step: the products' operands, r (kept: the last prediction's), the
+        # start load, the active set's scratch, slack droppers and corrections, shape functions, results.
+        self._operands, self._rhs, self._start_load = np.empty((4, n + 2 * PAD)), np.empty(n), np.empty(n)
         self._scratch, self._new_slack = np.empty((2, nd)), np.empty(nd, np.int64)
         self._slack, self._correction = np.empty(nd, np.int64), np.empty(nd)
         self._shape, self._result = np.empty(4), np.empty(6)
@@ -254,7 +252,7 @@ class CatenaryDynamics:
                           element.dofs, element.first_columns, element.second_columns, element.window,
                           element.dropper_coupling, element.self_block,
                           element.geometry, x_contact, head_free, head_compliance, self.contact_stiffness,
-                          self.max_active_set_iterations, self._d_pred, self._v_pred, self._operand, self._rhs,
+                          self.max_active_set_iterations, self._operands, self._rhs,
                           self._start_load, self._scratch, self._new_slack, self._shape, d1, v1, a1, result)
         self.n_solves += 1
         if predict:

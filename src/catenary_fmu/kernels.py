@@ -12,80 +12,80 @@
 
 In numpy these cost several times the banded solve itself, in temporaries and
 interpreter overhead; ``make bench`` measures the step against that solve.
-Matrices come stored by diagonals (:func:`by_diagonals`): the catenary's
-matrices have a dozen or so non-zero diagonals, and a product over contiguous
-diagonals vectorises (``make bench``: 1.5–2 times scipy's CSR product).
+Matrices come in chain storage (:mod:`catenary_fmu.chains`): six numbers a row in one pass.
 """
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 from numba import njit
 
 from .blocksolve import solve_into
+from .chains import accumulate, clear_ends, spread_pair
 from .geometry import CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
 
 
-def by_diagonals(matrix: sp.spmatrix | None, n: int):
-    """(offsets, values) with values[k, i] = A[i, i + offsets[k]]; an empty pair for a missing matrix."""
-    if matrix is None:
-        return np.zeros(0, np.int64), np.zeros((0, n))
-    coo = sp.coo_matrix(matrix)
-    keep = coo.data != 0
-    rows, cols, vals = coo.row[keep], coo.col[keep], coo.data[keep]
-    offsets = np.unique(cols - rows)
-    values = np.zeros((offsets.size, n))
-    np.add.at(values, (np.searchsorted(offsets, cols - rows), rows), vals)
-    return offsets.astype(np.int64), values
-
-
 @njit(cache=True, boundscheck=False)
-def _accumulate(out, offsets, values, x, scale):  # pragma: no cover - compiled
-    """out += scale · A x for A stored by diagonals.
+def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, work,
+                rhs):  # pragma: no cover - compiled
+    """The right-hand side r of K_eff d₁ = r (see GeneralizedAlpha.rhs), the predictors d̃, ṽ
+    computed on the way (:func:`correct` computes them again, the same numbers, rather than
+    keep them):
 
-    Each diagonal is one loop over slices: the compiler then sees contiguous,
-    independent operands and vectorises it (a row-wise sum measured 3.5x slower).
-    """
-    n = out.size
-    for k in range(offsets.size):
-        off = offsets[k]
-        lo, hi = max(0, -off), min(n, n - off)
-        target, diagonal, source = out[lo:hi], values[k, lo:hi], x[lo + off:hi + off]
-        for i in range(hi - lo):
-            target[i] += scale * diagonal[i] * source[i]
+        r = c_k F₁ + α_f F₀ + M u_M + K u_K,  u_M = c_m d̃ − α_m a + a_R e,  u_K = −α_f d + b_R e,
 
-
-@njit(cache=True, boundscheck=False)
-def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, damping, damped,
-                d_pred, v_pred, work, rhs):  # pragma: no cover - compiled
-    """Predictors d̃, ṽ and the right-hand side r of K_eff d₁ = r (see GeneralizedAlpha.rhs).
-
-    ``coefficients`` = (h, β, γ, α_m, α_f, c_m, c_c, c_k); each matrix is a
-    :func:`by_diagonals` pair.
+    e = c_c d̃ − c_k ṽ − α_f v the operand of the Rayleigh damping C = a_R M + b_R K, folded into
+    the products of M and K (the K product only when α_f or b_R is not zero). ``coefficients`` =
+    (h, β, γ, α_m, α_f, c_m, c_c, c_k, a_R, b_R); ``mass`` and ``stiffness`` as
+    :func:`catenary_fmu.chains.by_chains` stores them; ``work`` (4, n + 16): the two operands.
     """
     h, beta, gamma = coefficients[0], coefficients[1], coefficients[2]
     alpha_m, alpha_f, c_m, c_c, c_k = coefficients[3], coefficients[4], coefficients[5], coefficients[6], coefficients[7]
+    a_r, b_r = coefficients[8], coefficients[9]
+    damped = a_r != 0.0 or b_r != 0.0
+    with_stiffness = alpha_f != 0.0 or b_r != 0.0
+    work_m, work_k = work[0:2], work[2:4]
+    clear_ends(work_m)
+    clear_ends(work_k)
+    for q in range(0, d.size, 2):
+        u_m0, u_k0 = _operands(d[q], v[q], a[q], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r, damped)
+        u_m1, u_k1 = _operands(d[q + 1], v[q + 1], a[q + 1], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r,
+                               b_r, damped)
+        spread_pair(work_m, q, u_m0, u_m1)
+        if with_stiffness:
+            spread_pair(work_k, q, u_k0, u_k1)
     for i in range(d.size):
-        d_pred[i] = d[i] + h * v[i] + h * h * (0.5 - beta) * a[i]
-        v_pred[i] = v[i] + h * (1.0 - gamma) * a[i]
-        work[i] = c_m * d_pred[i] - alpha_m * a[i]
         rhs[i] = c_k * load_new[i] + alpha_f * load_old[i]
-    _accumulate(rhs, mass[0], mass[1], work, 1.0)
-    if alpha_f != 0.0:
-        _accumulate(rhs, stiffness[0], stiffness[1], d, -alpha_f)
+    accumulate(rhs, mass, work_m)
+    if with_stiffness:
+        accumulate(rhs, stiffness, work_k)
+
+
+@njit(cache=True, inline="always")
+def _operands(d, v, a, h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r,
+              damped):  # pragma: no cover - compiled
+    """u_M and u_K of :func:`predict_rhs` of one unknown (d, v, a its values: scalars, so that
+    the inlined call takes no reference counts in the loop)."""
+    d_pred = d + h * v + h * h * (0.5 - beta) * a
+    u_m = c_m * d_pred - alpha_m * a
+    u_k = -alpha_f * d
     if damped:
-        for i in range(d.size):
-            work[i] = c_c * d_pred[i] - c_k * v_pred[i] - alpha_f * v[i]
-        _accumulate(rhs, damping[0], damping[1], work, 1.0)
+        v_pred = v + h * (1.0 - gamma) * a
+        e = c_c * d_pred - c_k * v_pred - alpha_f * v
+        u_m = u_m + a_r * e
+        u_k = u_k + b_r * e
+    return u_m, u_k
 
 
 @njit(cache=True, boundscheck=False)
-def correct(d1, d_pred, v_pred, beta, gamma, h, v1, a1):  # pragma: no cover - compiled
-    """Velocity and acceleration at the step end (see GeneralizedAlpha.correct)."""
+def correct(d1, d, v, a, beta, gamma, h, v1, a1):  # pragma: no cover - compiled
+    """Velocity and acceleration at the step end from d₁ and the step start's d, v, a (see
+    GeneralizedAlpha.predict and .correct)."""
     inv = 1.0 / (beta * h * h)
     for i in range(d1.size):
-        a1[i] = (d1[i] - d_pred[i]) * inv
-        v1[i] = v_pred[i] + gamma * h * a1[i]
+        d_pred = d[i] + h * v[i] + h * h * (0.5 - beta) * a[i]
+        v_pred = v[i] + h * (1.0 - gamma) * a[i]
+        a1[i] = (d1[i] - d_pred) * inv
+        v1[i] = v_pred + gamma * h * a1[i]
 
 
 @njit(cache=True, boundscheck=False)
@@ -263,21 +263,19 @@ def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force,
 
 @njit(cache=True, boundscheck=False)
 def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
-         coefficients, load, mass_offsets, mass_values, stiffness_offsets, stiffness_values,
-         damping_offsets, damping_values, damped, node_x, lower, diag_inv, upper, lower_cross,
+         coefficients, load, mass, stiffness, node_x, lower, diag_inv, upper, lower_cross,
          diag_inv_cross, upper_cross, cross,
          top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
          dropper_windows, element_dofs, first_columns, second_columns, element_window, element_dropper_coupling,
          element_self_block, element_geometry,
          x_contact, head_free, head_compliance, kc, max_iterations,
-         d_pred, v_pred, work, rhs, start_load, scratch, new_slack, shape, d1, v1, a1,
+         work, rhs, start_load, scratch, new_slack, shape, d1, v1, a1,
          result):  # pragma: no cover - compiled
     """One whole time step of the catenary (see :meth:`catenary_fmu.dynamics.CatenaryDynamics.step`).
 
     From the state (d, v, a; ``slack[:ns]`` and ``correction[:ns]`` its slack droppers and their
     corrections, overwritten with the new ones; its contact force at ``contact_x``): if
-    ``predict``, the predictors and right-hand side into ``d_pred``, ``v_pred``, ``rhs`` (else those
-    of the state are there already); the solve with every dropper linear and no contact into
+    ``predict``, the right-hand side into ``rhs`` (else that of the state is there already); the solve with every dropper linear and no contact into
     ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
     ``element_dofs`` = the contact wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element
     under ``x_contact``, ``element_geometry`` = (x₀, length, stagger₀, stagger₁, static heights at
@@ -292,9 +290,7 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
             _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force, contact_x, shape,
                         start_load)
             load_old = start_load
-        predict_rhs(d, v, a, load, load_old, coefficients, (mass_offsets, mass_values),
-                    (stiffness_offsets, stiffness_values), (damping_offsets, damping_values), damped,
-                    d_pred, v_pred, work, rhs)
+        predict_rhs(d, v, a, load, load_old, coefficients, mass, stiffness, work, rhs)
     solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, d1)
 
     x0, length = element_geometry[0], element_geometry[1]
@@ -305,7 +301,7 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
                           contact_force > 0.0, max_iterations, slack, ns, correction, scratch, new_slack, result)
     add_response(d1, w * result[0], shape, first_columns, second_columns, element_window, ns, slack, correction, w,
                  dropper_columns, dropper_windows)
-    correct(d1, d_pred, v_pred, beta, gamma, h, v1, a1)
+    correct(d1, d, v, a, beta, gamma, h, v1, a1)
 
     static = 0.0
     lateral = 0.0

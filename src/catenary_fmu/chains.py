@@ -1,0 +1,133 @@
+"""Compact storage of the catenary's matrices: the wires as chains of 2×2 blocks, and point couplings.
+
+Each wire in each plane (messenger and contact wire, vertical and lateral) is a chain of
+Hermite beam elements: its unknowns at a node position are a displacement and its slope, a
+pair (2p, 2p + 1) of the position's eight (:mod:`catenary_fmu.geometry`), and an element
+joins the pairs of two neighbouring positions. Row j = 8i + r of such a matrix holds its own
+pair and the same pair of the positions before and after: six numbers, stored as six
+streams over the rows, ``pairs[k, j]``, columns ascending (8(i−1) + 2p, 8(i−1) + 2p + 1,
+8i + 2p, …, 8(i+1) + 2p + 1 with 2p = r & 6), zero at the ends. Whatever else a position
+couples, the droppers (messenger to contact wire) and the steady arms (vertical to lateral),
+is a short list of point entries by position. A product then reads six numbers a row in one
+pass (a matrix stored by its 11 or 13 diagonals reads that many, half of them zeros, in as
+many passes), and adds each row's terms in ascending column order, as a product by diagonals
+and scipy's CSR product do.
+
+>>> import numpy as np, scipy.sparse as sp
+>>> pair = sp.csr_matrix(np.array([[2.0, 1.0], [1.0, 3.0]]))
+>>> a = sp.kron(sp.diags([1.0, 4.0, 1.0], [-1, 0, 1], shape=(3, 3)), sp.kron(sp.eye(4), pair)).tolil()
+>>> a[0, 2] = a[2, 0] = -1.0  # a point coupling of two pairs of the first position
+>>> a = a.tocsr()
+>>> chains, x = by_chains(a), np.arange(24.0)
+>>> out, work = np.empty(24), np.empty((2, 24 + 16))
+>>> multiply_into(chains, x, work, out)
+>>> bool(np.array_equal(out, a @ x))
+True
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from numba import njit
+
+from .geometry import DOFS_PER_NODE
+
+PAD = DOFS_PER_NODE  # a product's operand holds a position of zeros before the first and after the last
+
+
+class Chains(NamedTuple):
+    """A matrix as :func:`by_chains` stores it."""
+    pairs: np.ndarray         # (6, n): row j's entries in its pair's columns at positions i−1, i, i+1
+    point_start: np.ndarray   # (n_positions + 1,): position i's point entries are [point_start[i], point_start[i+1])
+    point_rows: np.ndarray    # point entries by row, then column
+    point_cols: np.ndarray
+    point_values: np.ndarray
+
+
+def by_chains(matrix: sp.spmatrix) -> Chains:
+    """``matrix`` (n × n, n a multiple of 8) in chain storage; a ``ValueError`` names an entry
+    that couples different pairs of two different positions, which the storage cannot hold."""
+    coo = sp.coo_matrix(matrix)
+    coo.sum_duplicates()
+    n = coo.shape[0]
+    if n % DOFS_PER_NODE or coo.shape[1] != n:
+        raise ValueError(f"a chain matrix is square with a multiple of {DOFS_PER_NODE} rows (got {coo.shape})")
+    keep = coo.data != 0
+    rows, cols, values = coo.row[keep].astype(np.int64), coo.col[keep].astype(np.int64), coo.data[keep]
+    step = cols // DOFS_PER_NODE - rows // DOFS_PER_NODE
+    same_pair = (cols % DOFS_PER_NODE) // 2 == (rows % DOFS_PER_NODE) // 2
+    in_pairs = same_pair & (np.abs(step) <= 1)
+    point = ~same_pair & (step == 0)
+    stray = ~(in_pairs | point)
+    if np.any(stray):
+        k = int(np.argmax(stray))
+        raise ValueError(f"entry ({rows[k]}, {cols[k]}) couples different pairs of two node positions: "
+                         f"not a chain matrix")
+    pairs = np.zeros((6, n))
+    pairs[2 * (step[in_pairs] + 1) + cols[in_pairs] % 2, rows[in_pairs]] = values[in_pairs]
+    order = np.lexsort((cols[point], rows[point]))
+    point_rows, point_cols, point_values = rows[point][order], cols[point][order], values[point][order]
+    point_start = np.searchsorted(point_rows // DOFS_PER_NODE, np.arange(n // DOFS_PER_NODE + 1)).astype(np.int64)
+    return Chains(pairs, point_start, point_rows, point_cols, point_values)
+
+
+@njit(cache=True, inline="always")
+def spread_pair(work, q, u_low, u_high):  # pragma: no cover - compiled
+    """The operand's values at the pair (q, q + 1) into ``work`` (2, n + 2 PAD) as
+    :func:`accumulate` reads them: work[s, PAD + j] = u_(j & ~1) + s, each row facing its pair."""
+    work[0, PAD + q] = work[0, PAD + q + 1] = u_low
+    work[1, PAD + q] = work[1, PAD + q + 1] = u_high
+
+
+@njit(cache=True, inline="always")
+def clear_ends(work):  # pragma: no cover - compiled
+    """The zero positions before the first and after the last of an operand in ``work``."""
+    end = work.shape[1] - PAD
+    for s in range(2):
+        for r in range(PAD):
+            work[s, r] = 0.0
+            work[s, end + r] = 0.0
+
+
+@njit(cache=True, boundscheck=False)
+def accumulate(out, matrix, work):  # pragma: no cover - compiled
+    """out += A u for A = ``matrix`` (:class:`Chains`), each row's terms in ascending column order,
+    the operand u spread in ``work`` (:func:`spread_pair`). The rows of arrays are taken once,
+    outside the loop: inside it, each would cost two atomic reference counts."""
+    pairs, point_start, point_rows, point_cols, point_values = matrix
+    p0, p1, p2, p3, p4, p5, e0, e1 = pairs[0], pairs[1], pairs[2], pairs[3], pairs[4], pairs[5], work[0], work[1]
+    for i in range(out.size // DOFS_PER_NODE):
+        base = DOFS_PER_NODE * i
+        if point_start[i] == point_start[i + 1]:
+            for r in range(DOFS_PER_NODE):
+                j = base + r
+                out[j] = (out[j] + p0[j] * e0[j] + p1[j] * e1[j] + p2[j] * e0[j + PAD] + p3[j] * e1[j + PAD]
+                          + p4[j] * e0[j + 2 * PAD] + p5[j] * e1[j + 2 * PAD])
+            continue
+        k = point_start[i]
+        for r in range(DOFS_PER_NODE):
+            j = base + r
+            first = j & ~1  # the first column of row j's pair
+            acc = out[j] + p0[j] * e0[j] + p1[j] * e1[j]
+            while k < point_start[i + 1] and point_rows[k] == j and point_cols[k] < first:
+                c = point_cols[k]
+                acc = acc + point_values[k] * (e1[PAD + c - 1] if c & 1 else e0[PAD + c])
+                k += 1
+            acc = acc + p2[j] * e0[j + PAD] + p3[j] * e1[j + PAD]
+            while k < point_start[i + 1] and point_rows[k] == j:
+                c = point_cols[k]
+                acc = acc + point_values[k] * (e1[PAD + c - 1] if c & 1 else e0[PAD + c])
+                k += 1
+            out[j] = acc + p4[j] * e0[j + 2 * PAD] + p5[j] * e1[j + 2 * PAD]
+
+
+@njit(cache=True, boundscheck=False)
+def multiply_into(matrix, x, work, out):  # pragma: no cover - compiled
+    """out = A x for A = ``matrix`` (:class:`Chains`); ``work`` (2, n + 16) is work space."""
+    clear_ends(work)
+    for q in range(0, x.size, 2):
+        spread_pair(work, q, x[q], x[q + 1])
+    out[:] = 0.0
+    accumulate(out, matrix, work)
