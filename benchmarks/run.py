@@ -71,7 +71,7 @@ import scipy.sparse as sp  # noqa: E402
 from scipy.linalg import lapack  # noqa: E402
 
 import catenary_fmu  # noqa: E402
-from catenary_fmu import kernels  # noqa: E402
+from catenary_fmu import chains, kernels  # noqa: E402
 from catenary_fmu.parameters import default_parameters as catenary_defaults  # noqa: E402
 from pantocat.standalone import simulate  # noqa: E402
 from pantograph_fmu.parameters import default_parameters as pantograph_defaults  # noqa: E402
@@ -168,6 +168,7 @@ def measure_standalone():
         "rtf": wall / first.simulated_time_s,
         "us_per_step": wall / first.steps * 1e6,
         "solves_per_step": first.banded_solves / first.steps,
+        "local_solves_per_step": first.local_solves / first.steps,
     }
 
 
@@ -182,6 +183,8 @@ def print_standalone(run):
                              f"aim {RTF_AIM}: {'reached' if rtf <= RTF_AIM else 'not reached'}"),
         ("cost per step", f"{run['us_per_step']:8.1f} us"),
         ("banded solves per step", f"{run['solves_per_step']:8.3f}"),
+        ("local solves per step", f"{run['local_solves_per_step']:8.3f}   (contact-wire columns of a new "
+                                  f"element: a few dozen blocks each, see 2b)"),
     ])
 
 
@@ -240,7 +243,8 @@ def measure_split(catenary):
 
     Two states stepped in turns, so that every step predicts anew (a state stepped twice in
     a row reuses its prediction: the repeated step, measured apart)."""
-    from catenary_fmu.blocksolve import solve_into
+    from catenary_fmu.blocksolve import solve_into, solve_local_into
+    from catenary_fmu.geometry import CONTACT_W
     lay = catenary.structure.layout
     x_start = float(lay.x[lay.support_nodes[4]])
     state, _, step_inputs = pantograph_steps(catenary, SPEED_KMH, x_start, 300)
@@ -265,13 +269,12 @@ def measure_split(catenary):
     st = c.structure
     element = c._contact_element(step_inputs[0])
     d1 = c.factor.solve(c._rhs)
-    mass, stiffness, damping = c._matrices
+    mass, stiffness = c._matrices
     w = c.force_weight
 
     def predict_rhs():
         kernels.predict_rhs(state.displacement, state.velocity, state.acceleration, c.load, c.load,
-                            c._coefficients, mass, stiffness, damping, c._damping is not None,
-                            c._d_pred, c._v_pred, c._operand, c._rhs)
+                            c._coefficients, mass, stiffness, c._operands, c._rhs)
 
     def contact():
         ns = kernels.resolve_contact(d1, st.dropper_top, st.dropper_bottom, c.shape.dropper_preload,
@@ -279,19 +282,26 @@ def measure_split(catenary):
                                      element.dropper_coupling, element.self_block, c._shape, step_inputs[1],
                                      step_inputs[2], c.contact_stiffness, w, True, c.max_active_set_iterations,
                                      c._slack, 0, c._correction, c._scratch, c._new_slack, c._result)
-        kernels.add_response(d1, w * c._result[0], c._shape, element.columns, ns, c._slack, c._correction, w,
-                             c._dropper_columns)
+        kernels.add_response(d1, w * c._result[0], c._shape, element.first_columns, element.second_columns,
+                             element.window, ns, c._slack, c._correction, w, c._dropper_columns,
+                             c._dropper_windows)
 
     v1, a1 = np.empty_like(d1), np.empty_like(d1)
+    lay = st.layout
+    node = int(np.searchsorted(lay.x, step_inputs[0]))
+    unit, column, window = np.zeros(st.n_dofs), np.zeros(st.n_dofs), np.empty(2, np.int64)
+    unit[lay.dof(node, CONTACT_W)] = 1.0
     parts = {
         "predictor and right-hand side": predict_rhs,
         "solve": lambda: solve_into(*c.factor.factors, c._rhs, d1),
         "active set and its response": contact,
-        "correction": lambda: kernels.correct(d1, c._d_pred, c._v_pred, c.scheme.beta, c.scheme.gamma,
-                                              c.scheme.h, v1, a1),
+        "correction": lambda: kernels.correct(d1, state.displacement, state.velocity, state.acceleration,
+                                              c.scheme.beta, c.scheme.gamma, c.scheme.h, v1, a1),
         "compiled step (kernels.step)": lambda: compiled(*args),
         "catenary step (CatenaryDynamics.step)": fresh_step,
         "step repeated at frozen time": lambda: catenary.step(state, *step_inputs),
+        "local solve of a contact column": lambda: solve_local_into(*c.factor.factors, unit, node, node, column,
+                                                                    window),
     }
     return interleaved_medians(parts)
 
@@ -378,18 +388,17 @@ def compare_solvers(catenary):
 
 
 def compare_mass_products(catenary):
+    """The compiled product of the mass matrix in chain storage (the step's) against scipy's CSR."""
     mass = sp.csr_matrix(catenary.structure.mass)
     n = mass.shape[0]
-    offsets, values = kernels.by_diagonals(mass, n)
+    matrix = chains.by_chains(mass)
     x = np.random.default_rng(1).standard_normal(n)
-    out = np.zeros(n)
-    kernels._accumulate(out, offsets, values, x, 1.0)
-    difference = relative_difference(out, mass @ x)
+    out, work = np.zeros(n), np.empty((2, n + 2 * chains.PAD))
+    chains.multiply_into(matrix, x, work, out)
     return {
-        "diagonals": offsets.size,
-        "difference": difference,
-        # Accumulates into one buffer as the step does (rhs += M w); the sum only grows linearly.
-        "numba_s": median_seconds_per_call(lambda: kernels._accumulate(out, offsets, values, x, 1.0)),
+        "stored": f"{matrix.pairs.shape[0]} pair streams + {matrix.point_values.size} points",
+        "difference": relative_difference(out, mass @ x),
+        "numba_s": median_seconds_per_call(lambda: chains.multiply_into(matrix, x, work, out)),
         "other_s": median_seconds_per_call(lambda: mass @ x),
     }
 
@@ -402,7 +411,7 @@ def print_comparisons(solvers, products):
     section(f"3. numba against LAPACK / scipy (median of {BATCHES} batches of {CALLS_PER_BATCH} calls)")
     rows = [("", f"{'numba':>9} {'other':>9} {'speed-up':>9}  agreement (rel.)")]
     for label, c in ((f"solve: block-tridiagonal vs dpbtrs (u={solvers['half_bandwidth']})", solvers),
-                     (f"M x: {products['diagonals']} diagonals vs CSR M @ x", products)):
+                     (f"M x: chains ({products['stored']}) vs CSR M @ x", products)):
         rows.append((label, f"{c['numba_s'] * 1e6:7.1f}us {c['other_s'] * 1e6:7.1f}us "
                             f"{c['other_s'] / c['numba_s']:8.2f}x  {c['difference']:.1e} "
                             f"{'ok' if agrees(c) else 'MISMATCH'}"))

@@ -122,7 +122,8 @@ class CatenaryDynamics:
             self._local_solve((top[j], bottom[j]), (-1.0, 1.0), self._dropper_columns[j], self._dropper_windows[j])
         self._dropper_coupling = self._dropper_columns[:, bottom] - self._dropper_columns[:, top]
         # What kernels.step takes that stays the same from step to step, in its order.
-        self._constants = (self._coefficients, self.load, *self._matrices, structure.layout.x, *self.factor.factors,
+        self._constants = (self._coefficients, self.load, *self._matrices[0], *self._matrices[1], structure.layout.x,
+                           *self.factor.factors,
                            top, bottom, shape.dropper_preload, structure.dropper_stiffness, self._dropper_columns,
                            self._dropper_coupling, structure.droppers_linear, self._dropper_windows)
         # Work space of kernels.step: the products' operands, r (kept: the last prediction's), the
@@ -131,10 +132,12 @@ class CatenaryDynamics:
         self._scratch, self._new_slack = np.empty((2, nd)), np.empty(nd, np.int64)
         self._slack, self._correction = np.empty(nd, np.int64), np.empty(nd)
         self._shape, self._result = np.empty(4), np.empty(6)
+        self._buffers = (self._operands, self._rhs, self._start_load, self._scratch, self._new_slack, self._shape)
         # Columns of the last NODES_KEPT contact-wire nodes, by node: a slot of _node_columns each.
         self._node_columns, self._node_windows = np.zeros((NODES_KEPT, 2, n)), np.zeros((NODES_KEPT, 2), np.int64)
         self._slot_of_node: OrderedDict[int, int] = OrderedDict()
         self._element: _ContactElement | None = None
+        self._element_args = ()  # the element's arrays as kernels.step takes them
         self._last_prediction = None
 
     # -- matrix products -------------------------------------------------------------------
@@ -182,7 +185,10 @@ class CatenaryDynamics:
             first_columns=self._node_columns[first], second_columns=self._node_columns[second],
             window=np.array([windows[:, 0].min(), windows[:, 1].max()]), dropper_coupling=coupling,
             self_block=self_block)
-        return self._element
+        element = self._element
+        self._element_args = (element.dofs, element.first_columns, element.second_columns, element.window,
+                              element.dropper_coupling, element.self_block, element.geometry)
+        return element
 
     def _slot(self, node: int) -> int:
         """The slot of ``self._node_columns`` holding K_eff⁻¹ e for the contact wire's vertical
@@ -239,37 +245,32 @@ class CatenaryDynamics:
         contact and dropper resolution are redone, with the same result as a full step.
         """
         s = self.scheme
-        element = self._contact_element(x_contact)
+        self._contact_element(x_contact)
         predict = not self._predicted(state)
         ns = state.slack.size
         if ns:
             self._slack[:ns], self._correction[:ns] = state.slack, state.slack_correction
         n = state.displacement.size
         d1, v1, a1 = np.empty(n), np.empty(n), np.empty(n)
-        result = self._result
         ns = kernels.step(state.displacement, state.velocity, state.acceleration, state.contact_force,
                           state.contact_position, predict, ns, self._slack, self._correction, *self._constants,
-                          element.dofs, element.first_columns, element.second_columns, element.window,
-                          element.dropper_coupling, element.self_block,
-                          element.geometry, x_contact, head_free, head_compliance, self.contact_stiffness,
-                          self.max_active_set_iterations, self._operands, self._rhs,
-                          self._start_load, self._scratch, self._new_slack, self._shape, d1, v1, a1, result)
+                          *self._element_args, x_contact, head_free, head_compliance, self.contact_stiffness,
+                          self.max_active_set_iterations, *self._buffers, d1, v1, a1, self._result)
         self.n_solves += 1
         if predict:
             self.n_predictions += 1
             self._last_prediction = ((state.displacement, state.velocity, state.acceleration, state.slack,
                                       state.slack_correction), (state.time, state.contact_force,
                                                                 state.contact_position))
-        force, wire, head, iterations, uplift, lateral = result
+        force, wire, head, iterations, uplift, lateral = self._result.tolist()
         if iterations < 0:
             raise ContactSolveError(f"dropper/contact active set did not settle within "
                                     f"{self.max_active_set_iterations} iteration(s) in the step to "
                                     f"t = {state.time + s.h:.6g} s (h = {s.h:g} s)")
         slack, correction = ((self._slack[:ns].copy(), self._correction[:ns].copy()) if ns
                              else (_NO_SLACK, _NO_CORRECTION))
-        new_state = State(state.time + s.h, d1, v1, a1, slack, correction, float(force), x_contact)
-        return new_state, ContactResult(float(force), float(wire), float(uplift), float(lateral), float(head),
-                                        int(iterations))
+        new_state = State(state.time + s.h, d1, v1, a1, slack, correction, force, x_contact)
+        return new_state, ContactResult(force, wire, uplift, lateral, head, int(iterations))
 
     def _predicted(self, state: State) -> bool:
         """Whether the work buffers hold the predictor and right-hand side of ``state``.

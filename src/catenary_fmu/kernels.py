@@ -263,7 +263,8 @@ def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force,
 
 @njit(cache=True, boundscheck=False)
 def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
-         coefficients, load, mass, stiffness, node_x, lower, diag_inv, upper, lower_cross,
+         coefficients, load, mass_pairs, mass_start, mass_rows, mass_cols, mass_values, stiffness_pairs,
+         stiffness_start, stiffness_rows, stiffness_cols, stiffness_values, node_x, lower, diag_inv, upper, lower_cross,
          diag_inv_cross, upper_cross, cross,
          top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
          dropper_windows, element_dofs, first_columns, second_columns, element_window, element_dropper_coupling,
@@ -277,7 +278,8 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
     corrections, overwritten with the new ones; its contact force at ``contact_x``): if
     ``predict``, the right-hand side into ``rhs`` (else that of the state is there already); the solve with every dropper linear and no contact into
     ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
-    ``element_dofs`` = the contact wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element
+    ``mass_*`` and ``stiffness_*``: the fields of :class:`catenary_fmu.chains.Chains` (arrays pass
+    to a compiled function faster than a named tuple of them). ``element_dofs`` = the contact wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element
     under ``x_contact``, ``element_geometry`` = (x₀, length, stagger₀, stagger₁, static heights at
     the four w unknowns); ``first_columns``, ``second_columns``, ``element_window`` its columns as
     :func:`add_response` takes them. Returns the number of slack droppers; ``result`` = (contact force, wire
@@ -290,7 +292,8 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
             _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force, contact_x, shape,
                         start_load)
             load_old = start_load
-        predict_rhs(d, v, a, load, load_old, coefficients, mass, stiffness, work, rhs)
+        predict_rhs(d, v, a, load, load_old, coefficients, (mass_pairs, mass_start, mass_rows, mass_cols, mass_values),
+                    (stiffness_pairs, stiffness_start, stiffness_rows, stiffness_cols, stiffness_values), work, rhs)
     solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, d1)
 
     x0, length = element_geometry[0], element_geometry[1]

@@ -27,7 +27,8 @@ class RunResult:
     wall_time_s: float
     simulated_time_s: float
     steps: int
-    banded_solves: int
+    banded_solves: int             # whole solves of the catenary's effective matrix
+    local_solves: int              # local ones (its contact and dropper columns, solve_local_into)
     support_positions_m: np.ndarray
     span_length_m: float
     n_spans: int
@@ -100,5 +101,6 @@ def simulate(catenary_params, pantograph_params, progress: bool = False) -> RunR
     for k in range(arm_dofs.size):
         history[support_column(k)] = arms[:, k]
     return RunResult(history=history, wall_time_s=wall, simulated_time_s=n_steps * h, steps=n_steps,
-                     banded_solves=catenary.n_solves, support_positions_m=lay.x[lay.support_nodes],
+                     banded_solves=catenary.n_solves,
+                     local_solves=catenary.n_local_solves, support_positions_m=lay.x[lay.support_nodes],
                      span_length_m=lay.span_length, n_spans=lay.n_spans, time_step_s=h)
