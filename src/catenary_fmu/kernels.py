@@ -264,7 +264,7 @@ def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force,
 @njit(cache=True, boundscheck=False)
 def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
          coefficients, load, mass_pairs, mass_start, mass_rows, mass_cols, mass_values, stiffness_pairs,
-         stiffness_start, stiffness_rows, stiffness_cols, stiffness_values, node_x, lower, diag_inv, upper, lower_cross,
+         stiffness_start, stiffness_rows, stiffness_cols, stiffness_values, node_x, diag_inv, upper,
          diag_inv_cross, upper_cross, cross,
          top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
          dropper_windows, element_dofs, first_columns, second_columns, element_window, element_dropper_coupling,
@@ -294,7 +294,7 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
             load_old = start_load
         predict_rhs(d, v, a, load, load_old, coefficients, (mass_pairs, mass_start, mass_rows, mass_cols, mass_values),
                     (stiffness_pairs, stiffness_start, stiffness_rows, stiffness_cols, stiffness_values), work, rhs)
-    solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, d1)
+    solve_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, rhs, d1)
 
     x0, length = element_geometry[0], element_geometry[1]
     xi = (x_contact - x0) / length
