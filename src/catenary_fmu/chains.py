@@ -4,11 +4,13 @@ Each wire in each plane (messenger and contact wire, vertical and lateral) is a 
 Hermite beam elements: its unknowns at a node position are a displacement and its slope, a
 pair (2p, 2p + 1) of the position's eight (:mod:`catenary_fmu.geometry`), and an element
 joins the pairs of two neighbouring positions. Row j = 8i + r of such a matrix holds its own
-pair and the same pair of the positions before and after: six numbers, stored as six
-streams over the rows, ``pairs[k, j]``, columns ascending (8(i−1) + 2p, 8(i−1) + 2p + 1,
-8i + 2p, …, 8(i+1) + 2p + 1 with 2p = r & 6), zero at the ends. Whatever else a position
+pair and the same pair of the positions before and after: six numbers (columns 8(i−1) + 2p,
+8(i−1) + 2p + 1, 8i + 2p, …, 8(i+1) + 2p + 1 with 2p = r & 6). The matrices are symmetric, so
+four are stored, as four streams over the rows: ``pairs[0:2, PAD + j]`` its own pair's,
+``pairs[2:4, PAD + j]`` the next position's (zero at the end); the previous position's are
+those of the rows before, A[j, 8(i−1) + 2p + s] = pairs[2 + (r & 1), PAD + 8(i−1) + 2p + s]. Whatever else a position
 couples, the droppers (messenger to contact wire) and the steady arms (vertical to lateral),
-is a short list of point entries by position. A product then reads six numbers a row in one
+is a short list of point entries by position. A product then reads four numbers a row in one
 pass (a matrix stored by its 11 or 13 diagonals reads that many, half of them zeros, in as
 many passes), and adds each row's terms in ascending column order, as a product by diagonals
 and scipy's CSR product do.
@@ -39,7 +41,7 @@ PAD = DOFS_PER_NODE  # a product's operand holds a position of zeros before the 
 
 class Chains(NamedTuple):
     """A matrix as :func:`by_chains` stores it."""
-    pairs: np.ndarray         # (6, n): row j's entries in its pair's columns at positions i−1, i, i+1
+    pairs: np.ndarray         # (4, PAD + n): row j's entries in its pair's columns at positions i and i+1
     point_start: np.ndarray   # (n_positions + 1,): position i's point entries are [point_start[i], point_start[i+1])
     point_rows: np.ndarray    # point entries by row, then column
     point_cols: np.ndarray
@@ -47,8 +49,13 @@ class Chains(NamedTuple):
 
 
 def by_chains(matrix: sp.spmatrix) -> Chains:
-    """``matrix`` (n × n, n a multiple of 8) in chain storage; a ``ValueError`` names an entry
-    that couples different pairs of two different positions, which the storage cannot hold."""
+    """``matrix`` (n × n, n a multiple of 8, symmetric) in chain storage; a ``ValueError`` names
+    an entry that couples different pairs of two different positions, which the storage cannot
+    hold, or says that the matrix is not exactly symmetric."""
+    asymmetry = sp.csr_matrix(matrix) - sp.csr_matrix(matrix).T
+    asymmetry.eliminate_zeros()
+    if asymmetry.nnz:
+        raise ValueError("chain storage holds symmetric matrices only (A differs from its transpose)")
     coo = sp.coo_matrix(matrix)
     coo.sum_duplicates()
     n = coo.shape[0]
@@ -65,8 +72,9 @@ def by_chains(matrix: sp.spmatrix) -> Chains:
         k = int(np.argmax(stray))
         raise ValueError(f"entry ({rows[k]}, {cols[k]}) couples different pairs of two node positions: "
                          f"not a chain matrix")
-    pairs = np.zeros((6, n))
-    pairs[2 * (step[in_pairs] + 1) + cols[in_pairs] % 2, rows[in_pairs]] = values[in_pairs]
+    kept = in_pairs & (step >= 0)
+    pairs = np.zeros((4, PAD + n))
+    pairs[2 * step[kept] + cols[kept] % 2, PAD + rows[kept]] = values[kept]
     order = np.lexsort((cols[point], rows[point]))
     point_rows, point_cols, point_values = rows[point][order], cols[point][order], values[point][order]
     point_start = np.searchsorted(point_rows // DOFS_PER_NODE, np.arange(n // DOFS_PER_NODE + 1)).astype(np.int64)
@@ -97,30 +105,36 @@ def accumulate(out, matrix, work):  # pragma: no cover - compiled
     the operand u spread in ``work`` (:func:`spread_pair`). The rows of arrays are taken once,
     outside the loop: inside it, each would cost two atomic reference counts."""
     pairs, point_start, point_rows, point_cols, point_values = matrix
-    p0, p1, p2, p3, p4, p5, e0, e1 = pairs[0], pairs[1], pairs[2], pairs[3], pairs[4], pairs[5], work[0], work[1]
+    own_low, own_high, next_low, next_high, e0, e1 = pairs[0], pairs[1], pairs[2], pairs[3], work[0], work[1]
     for i in range(out.size // DOFS_PER_NODE):
         base = DOFS_PER_NODE * i
         if point_start[i] == point_start[i + 1]:
-            for r in range(DOFS_PER_NODE):
-                j = base + r
-                out[j] = (out[j] + p0[j] * e0[j] + p1[j] * e1[j] + p2[j] * e0[j + PAD] + p3[j] * e1[j + PAD]
-                          + p4[j] * e0[j + 2 * PAD] + p5[j] * e1[j + 2 * PAD])
+            for j in range(base, base + DOFS_PER_NODE, 2):
+                # the pair's rows j (its displacement: the previous position's coefficients in
+                # next_low) and j + 1 (its slope: in next_high); stored index PAD + row.
+                out[j] = (out[j] + next_low[j] * e0[j] + next_low[j + 1] * e1[j]
+                          + own_low[j + PAD] * e0[j + PAD] + own_high[j + PAD] * e1[j + PAD]
+                          + next_low[j + PAD] * e0[j + 2 * PAD] + next_high[j + PAD] * e1[j + 2 * PAD])
+                k = j + 1
+                out[k] = (out[k] + next_high[j] * e0[k] + next_high[j + 1] * e1[k]
+                          + own_low[k + PAD] * e0[k + PAD] + own_high[k + PAD] * e1[k + PAD]
+                          + next_low[k + PAD] * e0[k + 2 * PAD] + next_high[k + PAD] * e1[k + 2 * PAD])
             continue
         k = point_start[i]
-        for r in range(DOFS_PER_NODE):
-            j = base + r
-            first = j & ~1  # the first column of row j's pair
-            acc = out[j] + p0[j] * e0[j] + p1[j] * e1[j]
-            while k < point_start[i + 1] and point_rows[k] == j and point_cols[k] < first:
+        for j in range(base, base + DOFS_PER_NODE):
+            first_column = j & ~1  # the first column of row j's pair
+            previous = next_high if j & 1 else next_low
+            acc = out[j] + previous[first_column] * e0[j] + previous[first_column + 1] * e1[j]
+            while k < point_start[i + 1] and point_rows[k] == j and point_cols[k] < first_column:
                 c = point_cols[k]
                 acc = acc + point_values[k] * (e1[PAD + c - 1] if c & 1 else e0[PAD + c])
                 k += 1
-            acc = acc + p2[j] * e0[j + PAD] + p3[j] * e1[j + PAD]
+            acc = acc + own_low[j + PAD] * e0[j + PAD] + own_high[j + PAD] * e1[j + PAD]
             while k < point_start[i + 1] and point_rows[k] == j:
                 c = point_cols[k]
                 acc = acc + point_values[k] * (e1[PAD + c - 1] if c & 1 else e0[PAD + c])
                 k += 1
-            out[j] = acc + p4[j] * e0[j + 2 * PAD] + p5[j] * e1[j + 2 * PAD]
+            out[j] = acc + next_low[j + PAD] * e0[j + 2 * PAD] + next_high[j + PAD] * e1[j + 2 * PAD]
 
 
 @njit(cache=True, boundscheck=False)
