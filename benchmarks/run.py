@@ -5,18 +5,19 @@ Sections:
 1. Standalone EN 50318 run at 250 km/h with the full default model (10 spans,
    1 ms step), repeated 3 times after a short warm-up run that loads the numba
    caches: median wall time of the time loop, real-time factor (wall /
-   simulated), cost per step and banded solves per step. Hard target:
+   simulated), cost per step, whole and local solves per step. Hard target:
    real-time factor <= 0.5; aim: 0.1 (issue 14; reported, not enforced).
 2. Solver floor and the split of the catenary step: one ``BlockTridiagonal.solve``
    of the same catenary, how far the time step is from it, (loop wall time) /
    (solve cost x steps) and (loop wall time) / (solve cost x solves made); the cost
    of one catenary step from a state of the run and of its parts (predictor and
    right-hand side, solve, active set and its response, correction, the compiled
-   step whole, the Python around it), and of a step repeated at frozen time.
+   step whole, the Python around it), of a step repeated at frozen time and of a
+   local solve (a contact column of a new element).
    Aim: the catenary step within 2.5 times the solves it makes (reported).
 3. Why numba: the block-tridiagonal solve against LAPACK's banded Cholesky
    solve (``dpbtrs``) of the same effective matrix, and the compiled product of
-   the mass matrix stored by diagonals against scipy's CSR product.
+   the mass matrix in chain storage against scipy's CSR product.
 4. Peak memory (max RSS) of one full 250 km/h run in a child process.
    Hard target: below 400 MiB.
 5. The same run co-simulated: ``scenarios/en50318_250kmh.ssd`` through the

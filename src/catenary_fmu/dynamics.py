@@ -13,7 +13,9 @@ shape functions) and ``w`` the integrator's weight of forces at t₁. An active-
 iteration finds which droppers are slack and whether the pantograph touches,
 so a change of dropper state within a step is resolved in that step. The
 dropper columns ``g_j`` are computed once; the contact columns when the
-pantograph enters an element.
+pantograph enters an element. Each column is a local solve
+(:func:`blocksolve.solve_local_into`): zero, but for less than 1e-30 of its peak,
+beyond a few dozen node positions from its load.
 
 The head may be given (``head_compliance = 0``) or coupled strongly: the caller
 passes the head position it would reach without contact force and its

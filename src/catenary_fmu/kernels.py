@@ -1,10 +1,11 @@
 """Compiled parts of the catenary's time step: :func:`step` is one whole step in one call.
 
 - ``predict_rhs`` and ``correct``: the operations of
-  :class:`modelkit.integrators.GeneralizedAlpha` fused into single passes over
+  :class:`modelkit.integrators.GeneralizedAlpha` fused into few passes over
   the 9000-odd unknowns (``tests/test_integrators.py`` checks both give the same numbers);
-- ``resolve_contact`` and ``add_response``: the active-set resolution of slack droppers and contact on
-  the reduced system (described in :mod:`catenary_fmu.dynamics`);
+- ``resolve_contact``, ``add_response`` and ``element_couplings``: the active-set resolution of slack
+  droppers and contact on the reduced system (described in :mod:`catenary_fmu.dynamics`), the
+  responses added over the windows where they are not zero;
 - ``step``: prediction, right-hand side, the block-tridiagonal solve
   (:mod:`catenary_fmu.blocksolve`), the active set, its response, the correction
   and the outputs at the contact point, into buffers the caller owns (nothing is
