@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from .blocksolve import solve_into
-from .chains import accumulate, clear_ends, spread_pair
+from .chains import PAD, accumulate, clear_ends, spread_pair
 from .geometry import CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
 
 
@@ -47,13 +47,16 @@ def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, work
     work_m, work_k = work[0:2], work[2:4]
     clear_ends(work_m)
     clear_ends(work_k)
+    # The operands first into the second row of each work space (a plain loop, which vectorises;
+    # u_K too, unused or not: a test in the loop would stop it), then spread in place.
+    u_m, u_k = work_m[1], work_k[1]
+    for i in range(d.size):
+        u_m[PAD + i], u_k[PAD + i] = _operands(d[i], v[i], a[i], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r,
+                                               b_r, damped)
     for q in range(0, d.size, 2):
-        u_m0, u_k0 = _operands(d[q], v[q], a[q], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r, damped)
-        u_m1, u_k1 = _operands(d[q + 1], v[q + 1], a[q + 1], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r,
-                               b_r, damped)
-        spread_pair(work_m, q, u_m0, u_m1)
+        spread_pair(work_m, q, u_m[PAD + q], u_m[PAD + q + 1])
         if with_stiffness:
-            spread_pair(work_k, q, u_k0, u_k1)
+            spread_pair(work_k, q, u_k[PAD + q], u_k[PAD + q + 1])
     for i in range(d.size):
         rhs[i] = c_k * load_new[i] + alpha_f * load_old[i]
     accumulate(rhs, mass, work_m)
