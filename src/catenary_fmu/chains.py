@@ -123,8 +123,10 @@ def accumulate(out, matrix, work):  # pragma: no cover - compiled
         k = point_start[i]
         for j in range(base, base + DOFS_PER_NODE):
             first_column = j & ~1  # the first column of row j's pair
-            previous = next_high if j & 1 else next_low
-            acc = out[j] + previous[first_column] * e0[j] + previous[first_column + 1] * e1[j]
+            # (scalars chosen, not arrays: choosing between two arrays in a loop costs tens of ns)
+            low = next_high[first_column] if j & 1 else next_low[first_column]
+            high = next_high[first_column + 1] if j & 1 else next_low[first_column + 1]
+            acc = out[j] + low * e0[j] + high * e1[j]
             while k < point_start[i + 1] and point_rows[k] == j and point_cols[k] < first_column:
                 c = point_cols[k]
                 acc = acc + point_values[k] * (e1[PAD + c - 1] if c & 1 else e0[PAD + c])

@@ -76,9 +76,10 @@ class ContactResult(NamedTuple):
     iterations: int
 
 
-@dataclass(frozen=True)
+@dataclass
 class _ContactElement:
-    """What the reduced system needs of one contact-wire element, computed when the pantograph enters it."""
+    """What the reduced system needs of the contact-wire element under the pantograph, set
+    (:func:`kernels.element_setup`, into the same buffers) when the pantograph enters it."""
     bounds: tuple[float, float]  # (x₀, x₁) of the element
     dofs: np.ndarray          # (w₀, w₀', w₁, w₁') of the contact wire, then its (v₀, v₀', v₁, v₁')
     geometry: np.ndarray      # (x₀, length, stagger₀, stagger₁, static shape at the four w unknowns)
@@ -138,7 +139,10 @@ class CatenaryDynamics:
         # Columns of the last NODES_KEPT contact-wire nodes, by node: a slot of _node_columns each.
         self._node_columns, self._node_windows = np.zeros((NODES_KEPT, 2, n)), np.zeros((NODES_KEPT, 2), np.int64)
         self._slot_of_node: OrderedDict[int, int] = OrderedDict()
-        self._element: _ContactElement | None = None
+        self._element = _ContactElement(  # none yet: bounds that hold no position
+            bounds=(np.inf, -np.inf), dofs=np.empty(8, np.int64), geometry=np.empty(8),
+            first_columns=self._node_columns[0], second_columns=self._node_columns[1], window=np.empty(2, np.int64),
+            dropper_coupling=np.empty((4, nd)), self_block=np.empty((4, 4)))
         self._element_args = ()  # the element's arrays as kernels.step takes them
         self._last_prediction = None
 
@@ -168,26 +172,17 @@ class CatenaryDynamics:
 
     def _contact_element(self, x_track: float) -> _ContactElement:
         element = self._element
-        if element is not None and element.bounds[0] <= x_track <= element.bounds[1]:
+        if element.bounds[0] <= x_track <= element.bounds[1]:
             return element
-        lay = self.structure.layout
+        lay, st = self.structure.layout, self.structure
         e, _ = lay.element_at(x_track)
         first, second = self._slot(e), self._slot(e + 1)
-        dofs = np.array([lay.dof(e, CONTACT_W), lay.dof(e, CONTACT_WSLOPE),
-                         lay.dof(e + 1, CONTACT_W), lay.dof(e + 1, CONTACT_WSLOPE)])
-        windows = self._node_windows[[first, second]]
-        st = self.structure
-        coupling, self_block = np.empty((4, st.dropper_top.size)), np.empty((4, 4))
-        kernels.element_couplings(self._node_columns[first], self._node_columns[second], st.dropper_top,
-                                  st.dropper_bottom, dofs, coupling, self_block)
-        x0, x1 = float(lay.x[e]), float(lay.x[e + 1])
-        self._element = _ContactElement(
-            bounds=(x0, x1), dofs=np.concatenate([dofs, dofs + (CONTACT_V - CONTACT_W)]),
-            geometry=np.concatenate([[x0, x1 - x0, lay.stagger[e], lay.stagger[e + 1]], self.shape.displacement[dofs]]),
-            first_columns=self._node_columns[first], second_columns=self._node_columns[second],
-            window=np.array([windows[:, 0].min(), windows[:, 1].max()]), dropper_coupling=coupling,
-            self_block=self_block)
-        element = self._element
+        element.first_columns, element.second_columns = self._node_columns[first], self._node_columns[second]
+        kernels.element_setup(e, lay.x, lay.stagger, self.shape.displacement, element.first_columns,
+                              self._node_windows[first], element.second_columns, self._node_windows[second],
+                              st.dropper_top, st.dropper_bottom, element.dofs, element.geometry, element.window,
+                              element.dropper_coupling, element.self_block)
+        element.bounds = (float(lay.x[e]), float(lay.x[e + 1]))
         self._element_args = (element.dofs, element.first_columns, element.second_columns, element.window,
                               element.dropper_coupling, element.self_block, element.geometry)
         return element

@@ -3,7 +3,7 @@
 - ``predict_rhs`` and ``correct``: the operations of
   :class:`modelkit.integrators.GeneralizedAlpha` fused into few passes over
   the 9000-odd unknowns (``tests/test_integrators.py`` checks both give the same numbers);
-- ``resolve_contact``, ``add_response`` and ``element_couplings``: the active-set resolution of slack
+- ``resolve_contact``, ``add_response`` and ``element_setup``: the active-set resolution of slack
   droppers and contact on the reduced system (described in :mod:`catenary_fmu.dynamics`), the
   responses added over the windows where they are not zero;
 - ``step``: prediction, right-hand side, the block-tridiagonal solve
@@ -22,7 +22,7 @@ from numba import njit
 
 from .blocksolve import solve_into
 from .chains import PAD, accumulate, clear_ends, spread_pair
-from .geometry import CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
+from .geometry import CONTACT_V, CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
 
 
 @njit(cache=True, boundscheck=False)
@@ -229,17 +229,40 @@ def add_response(d1, weighted_force, shape, first_columns, second_columns, eleme
 
 
 @njit(cache=True, boundscheck=False)
-def element_couplings(first_columns, second_columns, top, bottom, dofs, dropper_coupling,
-                      self_block):  # pragma: no cover - compiled
-    """Of the contact element's four columns g_k (those of its two nodes): b_j · g_k into
-    ``dropper_coupling`` (4, n_droppers) and g_k at the element's four unknowns ``dofs`` into
-    ``self_block`` (4, 4)."""
+def element_setup(e, node_x, stagger, static, first_columns, first_window, second_columns, second_window, top,
+                  bottom, dofs, geometry, window, dropper_coupling, self_block):  # pragma: no cover - compiled
+    """What the reduced system needs of contact-wire element e, into the buffers of
+    :class:`catenary_fmu.dynamics._ContactElement` (``dofs``, ``geometry``, ``window``,
+    ``dropper_coupling``, ``self_block``: see there), from the columns g_k of its two nodes and
+    their windows.
+
+    b_j · g_k is read from a column only inside its window (outside it is zero): a column is
+    mostly far from the cache, and 90 droppers' reads from memory would cost more than the rest.
+    """
+    first, second = DOFS_PER_NODE * e, DOFS_PER_NODE * (e + 1)
+    dofs[0], dofs[1], dofs[2], dofs[3] = first + CONTACT_W, first + CONTACT_WSLOPE, second + CONTACT_W, second + CONTACT_WSLOPE
+    x0 = node_x[e]
+    geometry[0], geometry[1], geometry[2], geometry[3] = x0, node_x[e + 1] - x0, stagger[e], stagger[e + 1]
     for k in range(4):
-        g = first_columns[k] if k < 2 else second_columns[k - 2]
+        dofs[4 + k] = dofs[k] + (CONTACT_V - CONTACT_W)
+        geometry[4 + k] = static[dofs[k]]
+    window[0], window[1] = min(first_window[0], second_window[0]), max(first_window[1], second_window[1])
+    _column_couplings(first_columns, first_window, top, bottom, dofs, 0, dropper_coupling, self_block)
+    _column_couplings(second_columns, second_window, top, bottom, dofs, 2, dropper_coupling, self_block)
+
+
+@njit(cache=True, boundscheck=False)
+def _column_couplings(columns, window, top, bottom, dofs, row, dropper_coupling,
+                      self_block):  # pragma: no cover - compiled
+    """Rows ``row``, ``row`` + 1 of :func:`element_setup`'s couplings, from one node's two columns."""
+    start, end = window[0], window[1]
+    for k in range(2):
         for j in range(top.size):
-            dropper_coupling[k, j] = g[bottom[j]] - g[top[j]]
+            t, b = top[j], bottom[j]
+            inside = start <= t and t < end and start <= b and b < end
+            dropper_coupling[row + k, j] = columns[k, b] - columns[k, t] if inside else 0.0
         for m in range(4):
-            self_block[k, m] = g[dofs[m]]
+            self_block[row + k, m] = columns[k, dofs[m]]
 
 
 @njit(cache=True, boundscheck=False)
