@@ -269,13 +269,15 @@ def measure_split(catenary):
     c = catenary
     st = c.structure
     element = c._contact_element(step_inputs[0])
-    d1 = c.factor.solve(c._rhs)
     mass, stiffness = c._matrices
     w = c.force_weight
 
     def predict_rhs():
         kernels.predict_rhs(state.displacement, state.velocity, state.acceleration, c.load, c.load,
                             c._coefficients, mass, stiffness, c._operands, c._rhs)
+
+    predict_rhs()
+    d1 = c.factor.solve(c._rhs)  # (after a step, c._rhs holds the forward sweep over r)
 
     def contact():
         ns = kernels.resolve_contact(d1, st.dropper_top, st.dropper_bottom, c.shape.dropper_preload,

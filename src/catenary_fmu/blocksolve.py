@@ -62,19 +62,23 @@ def _block_max(x, p):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x, first, last,
-                  local):  # pragma: no cover - compiled
+def _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, y, x, first, last, local, forward,
+                  backward):  # pragma: no cover - compiled
     """The sweeps of :func:`solve_into` (``local`` False: every block, ``first`` = 0) or of
-    :func:`solve_local_into`; returns the blocks written, (start, end)."""
+    :func:`solve_local_into`: if ``forward``, y from b (``y`` may be ``b``), if ``backward``, x
+    from y (``x`` may be ``y``); returns the blocks written, (start, end)."""
     nb = diag_inv.shape[0]
-    q = first * 8
-    for r in range(8):
-        x[q + r] = b[q + r]
-    peak = _block_max(x, q) if local else 0.0
     end = nb
-    for i in range(first + 1, nb):
+    peak = 0.0
+    if forward:
+        q = first * 8
+        for r in range(8):
+            y[q + r] = b[q + r]
+        if local:
+            peak = _block_max(y, q)
+    for i in range(first + 1, nb if forward else 0):
         p = (i - 1) * 8
-        y0, y1, y2, y3, y4, y5, y6, y7 = x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5], x[p + 6], x[p + 7]
+        y0, y1, y2, y3, y4, y5, y6, y7 = y[p], y[p + 1], y[p + 2], y[p + 3], y[p + 4], y[p + 5], y[p + 6], y[p + 7]
         # L_i = U_{i−1}ᵀ: the quarters of U_{i−1} as stored (transposed) are those of L_i, and
         # its lateral × vertical cross quarter gives L_i's vertical × lateral one.
         s0, s1, s2, s3 = _quarter_rows(upper[i - 1, 0], y0, y1, y2, y3)
@@ -86,10 +90,10 @@ def _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x, fir
             t0, t1, t2, t3 = _quarter_rows(upper_cross[k, 0], y0, y1, y2, y3)
             l0, l1, l2, l3 = l0 + t0, l1 + t1, l2 + t2, l3 + t3
         q = p + 8
-        x[q], x[q + 1], x[q + 2], x[q + 3] = b[q] - s0, b[q + 1] - s1, b[q + 2] - s2, b[q + 3] - s3
-        x[q + 4], x[q + 5], x[q + 6], x[q + 7] = b[q + 4] - l0, b[q + 5] - l1, b[q + 6] - l2, b[q + 7] - l3
+        y[q], y[q + 1], y[q + 2], y[q + 3] = b[q] - s0, b[q + 1] - s1, b[q + 2] - s2, b[q + 3] - s3
+        y[q + 4], y[q + 5], y[q + 6], y[q + 7] = b[q + 4] - l0, b[q + 5] - l1, b[q + 6] - l2, b[q + 7] - l3
         if local:
-            size = _block_max(x, q)
+            size = _block_max(y, q)
             peak = max(peak, size)
             if i > last and size <= NEGLIGIBLE * peak:
                 end = i + 1  # y beyond block i taken as zero
@@ -97,10 +101,10 @@ def _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x, fir
     z0 = z1 = z2 = z3 = z4 = z5 = z6 = z7 = 0.0  # x_{i+1}, zero beyond the last block
     peak = 0.0
     start = 0
-    for i in range(end - 1, -1, -1):
+    for i in range(end - 1 if backward else -1, -1, -1):
         p = i * 8
         if i >= first:
-            y0, y1, y2, y3, y4, y5, y6, y7 = x[p], x[p + 1], x[p + 2], x[p + 3], x[p + 4], x[p + 5], x[p + 6], x[p + 7]
+            y0, y1, y2, y3, y4, y5, y6, y7 = y[p], y[p + 1], y[p + 2], y[p + 3], y[p + 4], y[p + 5], y[p + 6], y[p + 7]
         else:  # the forward sweep's y is zero before the load
             y0 = y1 = y2 = y3 = y4 = y5 = y6 = y7 = 0.0
         a0, a1, a2, a3 = _quarter(diag_inv[i, 0], y0, y1, y2, y3)
@@ -137,7 +141,21 @@ def solve_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x):  # pr
     (vertical rows × lateral columns, then lateral × vertical) only of the blocks that have them,
     at ``cross[i]`` (−1 for none). A quarter's product is added after the diagonal quarter's.
     """
-    _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x, 0, 0, False)
+    _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x, x, 0, 0, False, True, True)
+
+
+@njit(cache=True, boundscheck=False)
+def forward_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, y):  # pragma: no cover - compiled
+    """The forward sweep of :func:`solve_into` alone, into ``y`` (which may be ``b``)."""
+    _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, y, y, 0, 0, False, True, False)
+
+
+@njit(cache=True, boundscheck=False)
+def backward_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, y, x):  # pragma: no cover - compiled
+    """The backward sweep of :func:`solve_into` alone, from the forward sweep's ``y`` into ``x``:
+    a stepper keeps y of its last prediction, and a step repeated from the same state (a new head
+    position at frozen time) costs this sweep only."""
+    _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, y, y, x, 0, 0, False, False, True)
 
 
 @njit(cache=True, boundscheck=False)
@@ -154,7 +172,8 @@ def solve_local_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, fir
     itself is 1e-16). Writes entries ``window[0]``..``window[1] − 1`` of ``x`` (whole blocks)
     and leaves the rest of ``x`` as it was.
     """
-    start, end = _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x, first, last, True)
+    start, end = _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x, x, first, last, True, True,
+                               True)
     window[0], window[1] = start * 8, end * 8
 
 

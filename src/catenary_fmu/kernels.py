@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .blocksolve import solve_into
+from .blocksolve import backward_into, forward_into
 from .chains import PAD, accumulate, clear_ends, spread_pair
 from .geometry import CONTACT_V, CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
 
@@ -47,12 +47,17 @@ def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, work
     work_m, work_k = work[0:2], work[2:4]
     clear_ends(work_m)
     clear_ends(work_k)
-    # The operands first into the second row of each work space (a plain loop, which vectorises;
-    # u_K too, unused or not: a test in the loop would stop it), then spread in place.
+    # The operands first into the second row of each work space (a plain loop, which vectorises:
+    # the test for u_K outside it), then spread in place.
     u_m, u_k = work_m[1], work_k[1]
-    for i in range(d.size):
-        u_m[PAD + i], u_k[PAD + i] = _operands(d[i], v[i], a[i], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r,
-                                               b_r, damped)
+    if with_stiffness:
+        for i in range(d.size):
+            u_m[PAD + i], u_k[PAD + i] = _operands(d[i], v[i], a[i], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k,
+                                                   a_r, b_r, damped)
+    else:
+        for i in range(d.size):
+            u_m[PAD + i] = _operands(d[i], v[i], a[i], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r,
+                                     damped)[0]
     for q in range(0, d.size, 2):
         spread_pair(work_m, q, u_m[PAD + q], u_m[PAD + q + 1])
         if with_stiffness:
@@ -303,7 +308,8 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
 
     From the state (d, v, a; ``slack[:ns]`` and ``correction[:ns]`` its slack droppers and their
     corrections, overwritten with the new ones; its contact force at ``contact_x``): if
-    ``predict``, the right-hand side into ``rhs`` (else that of the state is there already); the solve with every dropper linear and no contact into
+    ``predict``, the right-hand side into ``rhs`` and the solve's forward sweep over it, in place
+    (else that of the state is there already); the solve with every dropper linear and no contact into
     ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
     ``mass_*`` and ``stiffness_*``: the fields of :class:`catenary_fmu.chains.Chains` (arrays pass
     to a compiled function faster than a named tuple of them). ``element_dofs`` = the contact wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element
@@ -321,7 +327,8 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
             load_old = start_load
         predict_rhs(d, v, a, load, load_old, coefficients, (mass_pairs, mass_start, mass_rows, mass_cols, mass_values),
                     (stiffness_pairs, stiffness_start, stiffness_rows, stiffness_cols, stiffness_values), work, rhs)
-    solve_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, rhs, d1)
+        forward_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, rhs, rhs)
+    backward_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, rhs, d1)
 
     x0, length = element_geometry[0], element_geometry[1]
     xi = (x_contact - x0) / length
