@@ -344,6 +344,24 @@ def test_chain_storage_products_equal_scipys(full):
     stray[0, 10] = stray[10, 0] = 1.0  # messenger displacement to the next position's contact wire
     with pytest.raises(ValueError, match=r"entry \(0, 10\) couples different pairs"):
         by_chains(stray.tocsr())
+    lopsided = s.mass.tolil()
+    lopsided[80, 81] *= 1.5  # a displacement-slope entry of the messenger, not its transpose
+    with pytest.raises(ValueError, match="symmetric matrices only"):
+        by_chains(lopsided.tocsr())
+
+
+def test_forward_then_backward_sweep_is_the_solve(full):
+    """The step's split solve (forward sweep in place over the right-hand side, kept for a step
+    repeated at frozen time; backward sweep into the displacement) gives the solve's numbers."""
+    from catenary_fmu.blocksolve import BlockTridiagonal, backward_into, forward_into, solve_into
+    _, s, _ = full
+    factor = BlockTridiagonal((2e6 * s.mass + s.stiffness).tocsr())
+    rhs = np.random.default_rng(9).normal(size=s.n_dofs)
+    whole, split, y = np.empty(s.n_dofs), np.empty(s.n_dofs), rhs.copy()
+    solve_into(*factor.factors, rhs, whole)
+    forward_into(*factor.factors, y, y)
+    backward_into(*factor.factors, y, split)
+    assert np.array_equal(split, whole) and not np.array_equal(y, rhs)
 
 
 def test_local_solve_of_a_point_load_equals_the_whole_solve(full):

@@ -77,7 +77,7 @@ def test_restepping_a_state_reuses_its_prediction_and_equals_a_full_step(small_c
     heads = [0.1, 0.1002, 0.0998, 0.1]
     results = [cat.step(restored if i % 2 else state, 60.07, head) for i, head in enumerate(heads)]
     assert cat.n_predictions == predictions + 1
-    assert cat.n_solves - solves <= len(heads) + 4  # one a step, plus the columns of a new element
+    assert cat.n_solves - solves == len(heads)  # one whole solve a step (a new element's columns: local ones)
 
     fresh = catenary_fmu.build(small_catenary_params)
     for (new_state, contact), head in zip(results, heads):
