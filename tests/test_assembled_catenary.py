@@ -345,7 +345,7 @@ def test_chain_storage_products_equal_scipys(full):
     with pytest.raises(ValueError, match=r"entry \(0, 10\) couples different pairs"):
         by_chains(stray.tocsr())
     lopsided = s.mass.tolil()
-    lopsided[80, 81] *= 1.5  # a displacement-slope entry of the messenger, not its transpose
+    lopsided[80, 88] *= 1.5  # the messenger between two positions, not its transpose
     with pytest.raises(ValueError, match="symmetric matrices only"):
         by_chains(lopsided.tocsr())
 
