@@ -45,16 +45,6 @@ def _quarter(m, y0, y1, y2, y3):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _quarter_rows(m, y0, y1, y2, y3):  # pragma: no cover - compiled
-    """The four rows of the 4×4 quarter ``m`` (as stored) times (y0, y1, y2, y3), each summed in the
-    order of :func:`_quarter`: the product with the transpose of the quarter that ``m`` stores."""
-    return (m[0, 0] * y0 + m[0, 1] * y1 + m[0, 2] * y2 + m[0, 3] * y3,
-            m[1, 0] * y0 + m[1, 1] * y1 + m[1, 2] * y2 + m[1, 3] * y3,
-            m[2, 0] * y0 + m[2, 1] * y1 + m[2, 2] * y2 + m[2, 3] * y3,
-            m[3, 0] * y0 + m[3, 1] * y1 + m[3, 2] * y2 + m[3, 3] * y3)
-
-
-@njit(cache=True, inline="always")
 def _block_max(x, p):  # pragma: no cover - compiled
     """max |x[p:p+8]|."""
     return max(max(max(abs(x[p]), abs(x[p + 1])), max(abs(x[p + 2]), abs(x[p + 3]))),
@@ -62,8 +52,8 @@ def _block_max(x, p):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, y, x, first, last, local, forward,
-                  backward):  # pragma: no cover - compiled
+def _solve_blocks(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b, y, x, first, last,
+                  local, forward, backward):  # pragma: no cover - compiled
     """The sweeps of :func:`solve_into` (``local`` False: every block, ``first`` = 0) or of
     :func:`solve_local_into`: if ``forward``, y from b (``y`` may be ``b``), if ``backward``, x
     from y (``x`` may be ``y``); returns the blocks written, (start, end)."""
@@ -79,15 +69,13 @@ def _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, y, x, 
     for i in range(first + 1, nb if forward else 0):
         p = (i - 1) * 8
         y0, y1, y2, y3, y4, y5, y6, y7 = y[p], y[p + 1], y[p + 2], y[p + 3], y[p + 4], y[p + 5], y[p + 6], y[p + 7]
-        # L_i = U_{i−1}ᵀ: the quarters of U_{i−1} as stored (transposed) are those of L_i, and
-        # its lateral × vertical cross quarter gives L_i's vertical × lateral one.
-        s0, s1, s2, s3 = _quarter_rows(upper[i - 1, 0], y0, y1, y2, y3)
-        l0, l1, l2, l3 = _quarter_rows(upper[i - 1, 1], y4, y5, y6, y7)
-        k = cross[i - 1]
+        s0, s1, s2, s3 = _quarter(lower[i, 0], y0, y1, y2, y3)
+        l0, l1, l2, l3 = _quarter(lower[i, 1], y4, y5, y6, y7)
+        k = cross[i]
         if k >= 0:
-            t0, t1, t2, t3 = _quarter_rows(upper_cross[k, 1], y4, y5, y6, y7)
+            t0, t1, t2, t3 = _quarter(lower_cross[k, 0], y4, y5, y6, y7)
             s0, s1, s2, s3 = s0 + t0, s1 + t1, s2 + t2, s3 + t3
-            t0, t1, t2, t3 = _quarter_rows(upper_cross[k, 0], y0, y1, y2, y3)
+            t0, t1, t2, t3 = _quarter(lower_cross[k, 1], y0, y1, y2, y3)
             l0, l1, l2, l3 = l0 + t0, l1 + t1, l2 + t2, l3 + t3
         q = p + 8
         y[q], y[q + 1], y[q + 2], y[q + 3] = b[q] - s0, b[q + 1] - s1, b[q + 2] - s2, b[q + 3] - s3
@@ -133,34 +121,40 @@ def _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, y, x, 
 
 
 @njit(cache=True, boundscheck=False)
-def solve_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x):  # pragma: no cover - compiled
-    """x = A⁻¹ b with A = Uᵀ D U: forward y_i = b_i − U_{i−1}ᵀ y_{i−1}, backward x_i = D_i⁻¹ y_i − U_i x_{i+1}.
+def solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b,
+               x):  # pragma: no cover - compiled
+    """x = A⁻¹ b with A = L D U: forward y_i = b_i − L_i y_{i−1}, backward x_i = D_i⁻¹ y_i − U_i x_{i+1}.
 
     The factors as :meth:`BlockTridiagonal.factors` packs them: each block's two diagonal
-    quarters (vertical, lateral) of D⁻¹ and U, transposed, (nb, 2, 4, 4); the two cross quarters
-    (vertical rows × lateral columns, then lateral × vertical) only of the blocks that have them,
-    at ``cross[i]`` (−1 for none). A quarter's product is added after the diagonal quarter's.
+    quarters (vertical, lateral), transposed, (nb, 2, 4, 4); the two cross quarters (vertical
+    rows × lateral columns, then lateral × vertical) only of the blocks that have them, at
+    ``cross[i]`` (−1 for none). A quarter's product is added after the diagonal quarter's.
     """
-    _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x, x, 0, 0, False, True, True)
+    _solve_blocks(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b, x, x, 0, 0, False, True,
+                  True)
 
 
 @njit(cache=True, boundscheck=False)
-def forward_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, y):  # pragma: no cover - compiled
+def forward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b,
+                 y):  # pragma: no cover - compiled
     """The forward sweep of :func:`solve_into` alone, into ``y`` (which may be ``b``)."""
-    _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, y, y, 0, 0, False, True, False)
+    _solve_blocks(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b, y, y, 0, 0, False, True,
+                  False)
 
 
 @njit(cache=True, boundscheck=False)
-def backward_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, y, x):  # pragma: no cover - compiled
+def backward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, y,
+                  x):  # pragma: no cover - compiled
     """The backward sweep of :func:`solve_into` alone, from the forward sweep's ``y`` into ``x``:
     a stepper keeps y of its last prediction, and a step repeated from the same state (a new head
     position at frozen time) costs this sweep only."""
-    _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, y, y, x, 0, 0, False, False, True)
+    _solve_blocks(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, y, y, x, 0, 0, False, False,
+                  True)
 
 
 @njit(cache=True, boundscheck=False)
-def solve_local_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, first, last, x,
-                     window):  # pragma: no cover - compiled
+def solve_local_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b, first, last,
+                     x, window):  # pragma: no cover - compiled
     """x = A⁻¹ b for a load b that is zero outside blocks ``first``..``last``, where x matters.
 
     The catenary's effective matrices (mass-dominated at the time steps used) spread a local
@@ -172,8 +166,8 @@ def solve_local_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, fir
     itself is 1e-16). Writes entries ``window[0]``..``window[1] − 1`` of ``x`` (whole blocks)
     and leaves the rest of ``x`` as it was.
     """
-    start, end = _solve_blocks(diag_inv, upper, diag_inv_cross, upper_cross, cross, b, x, x, first, last, True, True,
-                               True)
+    start, end = _solve_blocks(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, b, x, x, first,
+                               last, True, True, True)
     window[0], window[1] = start * 8, end * 8
 
 
@@ -192,8 +186,7 @@ def _cross_quarters(factor: np.ndarray) -> np.ndarray:
 
 
 class BlockTridiagonal:
-    """Factorisation A = Uᵀ D U of a symmetric positive-definite block-tridiagonal matrix (unit
-    block-diagonal U; only D⁻¹ and U are kept, L = Uᵀ: a third less to read in a solve)."""
+    """Factorisation A = L D U of a symmetric positive-definite block-tridiagonal matrix."""
 
     def __init__(self, matrix: sp.spmatrix):
         n = matrix.shape[0]
@@ -201,24 +194,25 @@ class BlockTridiagonal:
             raise ValueError(f"matrix size {n} is not a multiple of the block size {BLOCK}")
         nb = n // BLOCK
         sub, diag, sup = _blocks(sp.csr_matrix(matrix), nb)
+        lower = np.zeros((nb, BLOCK, BLOCK))
         diag_inv = np.empty((nb, BLOCK, BLOCK))
         upper = np.zeros((nb, BLOCK, BLOCK))
         diag_inv[0] = np.linalg.inv(diag[0])
         for i in range(1, nb):
-            lower = sub[i] @ diag_inv[i - 1]  # = U_{i−1}ᵀ but for rounding; the solve uses U_{i−1}ᵀ
-            diag_inv[i] = np.linalg.inv(diag[i] - lower @ sup[i - 1])
+            lower[i] = sub[i] @ diag_inv[i - 1]
+            diag_inv[i] = np.linalg.inv(diag[i] - lower[i] @ sup[i - 1])
             upper[i - 1] = diag_inv[i - 1] @ sup[i - 1]
         scale = abs(matrix).max()
-        for factor in (diag_inv, upper):
+        for factor in (lower, diag_inv, upper):
             factor[np.abs(factor) * scale < NEGLIGIBLE * np.abs(factor).max() * scale] = 0.0
         half = BLOCK // 2
         coupled = np.zeros(nb, dtype=np.bool_)
-        for factor in (diag_inv, upper):
+        for factor in (lower, diag_inv, upper):
             coupled |= np.any(factor[:, :half, half:] != 0, axis=(1, 2)) | np.any(factor[:, half:, :half] != 0, axis=(1, 2))
         cross = np.full(nb, -1, dtype=np.int64)
         cross[coupled] = np.arange(np.count_nonzero(coupled))
-        self._factors = (*(_diagonal_quarters(f) for f in (diag_inv, upper)),
-                         *(_cross_quarters(f[coupled]) for f in (diag_inv, upper)), cross)
+        self._factors = (*(_diagonal_quarters(f) for f in (lower, diag_inv, upper)),
+                         *(_cross_quarters(f[coupled]) for f in (lower, diag_inv, upper)), cross)
         self.n = n
 
     @property

@@ -129,8 +129,9 @@ class CatenaryDynamics:
                            *self.factor.factors,
                            top, bottom, shape.dropper_preload, structure.dropper_stiffness, self._dropper_columns,
                            self._dropper_coupling, structure.droppers_linear, self._dropper_windows)
-        # Work space of kernels.step: the products' operands, r and in place the forward sweep's y
-        # over it (kept: the last prediction's), the start load, the active set's scratch, slack droppers and corrections, shape functions, results.
+        # Work space of kernels.step: the products' operands, r and in place the forward sweep's y over it
+        # (kept: the last prediction's), the start load, the active set's scratch, slack droppers and
+        # corrections, shape functions, results.
         self._operands, self._rhs, self._start_load = np.empty((4, n + 2 * PAD)), np.empty(n), np.empty(n)
         self._scratch, self._new_slack = np.empty((2, nd)), np.empty(nd, np.int64)
         self._slack, self._correction = np.empty(nd, np.int64), np.empty(nd)

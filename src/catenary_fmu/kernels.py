@@ -245,7 +245,8 @@ def element_setup(e, node_x, stagger, static, first_columns, first_window, secon
     mostly far from the cache, and 90 droppers' reads from memory would cost more than the rest.
     """
     first, second = DOFS_PER_NODE * e, DOFS_PER_NODE * (e + 1)
-    dofs[0], dofs[1], dofs[2], dofs[3] = first + CONTACT_W, first + CONTACT_WSLOPE, second + CONTACT_W, second + CONTACT_WSLOPE
+    dofs[0], dofs[1] = first + CONTACT_W, first + CONTACT_WSLOPE
+    dofs[2], dofs[3] = second + CONTACT_W, second + CONTACT_WSLOPE
     x0 = node_x[e]
     geometry[0], geometry[1], geometry[2], geometry[3] = x0, node_x[e + 1] - x0, stagger[e], stagger[e + 1]
     for k in range(4):
@@ -296,8 +297,8 @@ def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force,
 @njit(cache=True, boundscheck=False)
 def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
          coefficients, load, mass_pairs, mass_start, mass_rows, mass_cols, mass_values, stiffness_pairs,
-         stiffness_start, stiffness_rows, stiffness_cols, stiffness_values, node_x, diag_inv, upper,
-         diag_inv_cross, upper_cross, cross,
+         stiffness_start, stiffness_rows, stiffness_cols, stiffness_values, node_x, lower, diag_inv, upper,
+         lower_cross, diag_inv_cross, upper_cross, cross,
          top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
          dropper_windows, element_dofs, first_columns, second_columns, element_window, element_dropper_coupling,
          element_self_block, element_geometry,
@@ -309,14 +310,14 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
     From the state (d, v, a; ``slack[:ns]`` and ``correction[:ns]`` its slack droppers and their
     corrections, overwritten with the new ones; its contact force at ``contact_x``): if
     ``predict``, the right-hand side into ``rhs`` and the solve's forward sweep over it, in place
-    (else that of the state is there already); the solve with every dropper linear and no contact into
-    ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
+    (else that of the state is there already); the solve (its backward sweep) with every dropper
+    linear and no contact into ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
     ``mass_*`` and ``stiffness_*``: the fields of :class:`catenary_fmu.chains.Chains` (arrays pass
-    to a compiled function faster than a named tuple of them). ``element_dofs`` = the contact wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element
-    under ``x_contact``, ``element_geometry`` = (x₀, length, stagger₀, stagger₁, static heights at
+    to a compiled function faster than a named tuple of them). ``element_dofs`` = the contact
+    wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element under ``x_contact``, ``element_geometry`` = (x₀, length, stagger₀, stagger₁, static heights at
     the four w unknowns); ``first_columns``, ``second_columns``, ``element_window`` its columns as
-    :func:`add_response` takes them. Returns the number of slack droppers; ``result`` = (contact force, wire
-    height, head height, iterations or −1 if unsettled, uplift, lateral position).
+    :func:`add_response` takes them. Returns the number of slack droppers; ``result`` = (contact
+    force, wire height, head height, iterations or −1 if unsettled, uplift, lateral position).
     """
     h, beta, gamma, alpha_f, w = coefficients[0], coefficients[1], coefficients[2], coefficients[4], coefficients[7]
     if predict:
@@ -327,8 +328,8 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
             load_old = start_load
         predict_rhs(d, v, a, load, load_old, coefficients, (mass_pairs, mass_start, mass_rows, mass_cols, mass_values),
                     (stiffness_pairs, stiffness_start, stiffness_rows, stiffness_cols, stiffness_values), work, rhs)
-        forward_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, rhs, rhs)
-    backward_into(diag_inv, upper, diag_inv_cross, upper_cross, cross, rhs, d1)
+        forward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, rhs)
+    backward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, d1)
 
     x0, length = element_geometry[0], element_geometry[1]
     xi = (x_contact - x0) / length
