@@ -13,7 +13,9 @@ shape functions) and ``w`` the integrator's weight of forces at t₁. An active-
 iteration finds which droppers are slack and whether the pantograph touches,
 so a change of dropper state within a step is resolved in that step. The
 dropper columns ``g_j`` are computed once; the contact columns when the
-pantograph enters an element.
+pantograph enters an element. Each column is a local solve
+(:func:`blocksolve.solve_local_into`): zero, but for less than 1e-30 of its peak,
+beyond a few dozen node positions from its load.
 
 The head may be given (``head_compliance = 0``) or coupled strongly: the caller
 passes the head position it would reach without contact force and its
@@ -26,11 +28,12 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
 
 from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink
 from . import kernels
+from .blocksolve import BLOCK, solve_local_into
+from .chains import PAD, by_chains
 from .kernels import hermite
 from .geometry import CONTACT_V, CONTACT_VSLOPE, CONTACT_W, CONTACT_WSLOPE
 from .statics import StaticShape, factorize
@@ -73,14 +76,21 @@ class ContactResult(NamedTuple):
     iterations: int
 
 
-@dataclass(frozen=True)
+@dataclass
 class _ContactElement:
-    """What the reduced system needs of one contact-wire element, computed when the pantograph enters it."""
+    """What the reduced system needs of the contact-wire element under the pantograph, set
+    (:func:`kernels.element_setup`, into the same buffers) when the pantograph enters it."""
+    bounds: tuple[float, float]  # (x₀, x₁) of the element
     dofs: np.ndarray          # (w₀, w₀', w₁, w₁') of the contact wire, then its (v₀, v₀', v₁, v₁')
     geometry: np.ndarray      # (x₀, length, stagger₀, stagger₁, static shape at the four w unknowns)
-    columns: np.ndarray       # K_eff⁻¹ e_k for the four w unknowns, (4, n)
+    first_columns: np.ndarray   # K_eff⁻¹ e_k for the first node's w, w', (2, n), zero outside ``window``
+    second_columns: np.ndarray  # the same for the second node
+    window: np.ndarray        # entries where the four columns may be non-zero, [start, end)
     dropper_coupling: np.ndarray  # b_j · K_eff⁻¹ e_k, (4, n_droppers)
     self_block: np.ndarray    # e_l · K_eff⁻¹ e_k, (4, 4)
+
+
+NODES_KEPT = 4  # contact-wire nodes whose columns are kept (the element's two, and the two before)
 
 
 _NO_SLACK = np.zeros(0, dtype=np.int64)  # the slack droppers of a state with none (never written: size 0)
@@ -94,39 +104,48 @@ class CatenaryDynamics:
         self.contact_stiffness = contact_stiffness
         self.max_active_set_iterations = int(max_active_set_iterations)
         self.load = shape.constant_load(structure)
-        self._damping = structure.damping()
+        damping = structure.damping()
         c_m, c_c, c_k = scheme.effective_coefficients()
         k_eff = c_m * structure.mass + c_k * structure.stiffness
-        if self._damping is not None:
-            k_eff = k_eff + c_c * self._damping
+        if damping is not None:
+            k_eff = k_eff + c_c * damping
         self.factor = factorize(k_eff)
         self.force_weight = c_k
         self._coefficients = np.array([scheme.h, scheme.beta, scheme.gamma, scheme.alpha_m, scheme.alpha_f,
-                                       c_m, c_c, c_k])
+                                       c_m, c_c, c_k, *structure.rayleigh])
         n, nd = structure.n_dofs, structure.dropper_top.size
-        self._matrices = tuple(kernels.by_diagonals(m, n) for m in (structure.mass, structure.stiffness,
-                                                                       self._damping))
+        self._matrices = tuple(by_chains(m) for m in (structure.mass, structure.stiffness))
         top, bottom = structure.dropper_top, structure.dropper_bottom
-        self._dropper_columns = self.factor.solve_columns(structure.dropper_pattern())  # (nd, n)
+        self.n_solves = 0  # whole solves (one a step)
+        self.n_local_solves = 0  # local ones (solve_local_into): dropper and contact columns
+        self.n_predictions = 0
+        self._unit = np.zeros(n)  # a load for local solves, zero between them
+        self._dropper_columns, self._dropper_windows = np.zeros((nd, n)), np.empty((nd, 2), np.int64)
+        for j in range(nd):
+            self._local_solve((top[j], bottom[j]), (-1.0, 1.0), self._dropper_columns[j], self._dropper_windows[j])
         self._dropper_coupling = self._dropper_columns[:, bottom] - self._dropper_columns[:, top]
         # What kernels.step takes that stays the same from step to step, in its order.
-        self._constants = (self._coefficients, self.load, *self._matrices[0], *self._matrices[1],
-                           *self._matrices[2], self._damping is not None, structure.layout.x, *self.factor.factors,
+        self._constants = (self._coefficients, self.load, *self._matrices[0], *self._matrices[1], structure.layout.x,
+                           *self.factor.factors,
                            top, bottom, shape.dropper_preload, structure.dropper_stiffness, self._dropper_columns,
-                           self._dropper_coupling, structure.droppers_linear)
-        # Work space of kernels.step: d̃, ṽ, a product's operand, r (kept: they are the last
-        # prediction's), the start load, the active set's scratch, slack droppers and corrections,
-        # shape functions, results.
-        self._d_pred, self._v_pred, self._operand, self._rhs, self._start_load = (np.empty(n) for _ in range(5))
+                           self._dropper_coupling, structure.droppers_linear, self._dropper_windows)
+        # Work space of kernels.step: the products' operands, r and in place the forward sweep's y over it
+        # (kept: the last prediction's), the start load, the active set's scratch, slack droppers and
+        # corrections, shape functions, results.
+        self._operands, self._rhs, self._start_load = np.empty((4, n + 2 * PAD)), np.empty(n), np.empty(n)
         self._scratch, self._new_slack = np.empty((2, nd)), np.empty(nd, np.int64)
         self._slack, self._correction = np.empty(nd, np.int64), np.empty(nd)
         self._shape, self._result = np.empty(4), np.empty(6)
-        self._node_columns: OrderedDict[int, np.ndarray] = OrderedDict()
-        self._element: _ContactElement | None = None
-        self._element_index = -1
+        self._buffers = (self._operands, self._rhs, self._start_load, self._scratch, self._new_slack, self._shape)
+        # Columns of the last NODES_KEPT contact-wire nodes, by node: a slot of _node_columns each.
+        self._node_columns, self._node_windows = np.zeros((NODES_KEPT, 2, n)), np.zeros((NODES_KEPT, 2), np.int64)
+        self._slot_of_node: OrderedDict[int, int] = OrderedDict()
+        self._element = _ContactElement(  # none yet: bounds that hold no position
+            bounds=(np.inf, -np.inf), dofs=np.empty(8, np.int64), geometry=np.empty(8),
+            first_columns=self._node_columns[0], second_columns=self._node_columns[1], window=np.empty(2, np.int64),
+            dropper_coupling=np.empty((4, nd)), self_block=np.empty((4, 4)))
+        self._element_args = ()  # the element's arrays as kernels.step takes them
         self._last_prediction = None
-        self.n_solves = 0
-        self.n_predictions = 0
 
     # -- matrix products -------------------------------------------------------------------
     def mass_times(self, x):
@@ -153,35 +172,51 @@ class CatenaryDynamics:
         return dofs, hermite(xi, lay.x[e + 1] - lay.x[e])
 
     def _contact_element(self, x_track: float) -> _ContactElement:
-        lay = self.structure.layout
-        e = self._element_index
-        if not (e >= 0 and lay.x[e] <= x_track <= lay.x[e + 1]):
-            e, _ = lay.element_at(x_track)
-            dofs, _ = self.contact_interpolation(x_track)
-            columns = np.vstack([self._columns_of_node(e), self._columns_of_node(e + 1)])
-            st = self.structure
-            geometry = np.concatenate([[lay.x[e], lay.x[e + 1] - lay.x[e], lay.stagger[e], lay.stagger[e + 1]],
-                                       self.shape.displacement[dofs]])
-            self._element = _ContactElement(
-                dofs=np.concatenate([dofs, dofs + (CONTACT_V - CONTACT_W)]), geometry=geometry, columns=columns,
-                dropper_coupling=np.ascontiguousarray(columns[:, st.dropper_bottom] - columns[:, st.dropper_top]),
-                self_block=np.ascontiguousarray(columns[:, dofs]))
-            self._element_index = e
-        return self._element
+        element = self._element
+        if element.bounds[0] <= x_track <= element.bounds[1]:
+            return element
+        lay, st = self.structure.layout, self.structure
+        e, _ = lay.element_at(x_track)
+        first, second = self._slot(e), self._slot(e + 1)
+        element.first_columns, element.second_columns = self._node_columns[first], self._node_columns[second]
+        kernels.element_setup(e, lay.x, lay.stagger, self.shape.displacement, element.first_columns,
+                              self._node_windows[first], element.second_columns, self._node_windows[second],
+                              st.dropper_top, st.dropper_bottom, element.dofs, element.geometry, element.window,
+                              element.dropper_coupling, element.self_block)
+        element.bounds = (float(lay.x[e]), float(lay.x[e + 1]))
+        self._element_args = (element.dofs, element.first_columns, element.second_columns, element.window,
+                              element.dropper_coupling, element.self_block, element.geometry)
+        return element
 
-    def _columns_of_node(self, node: int) -> np.ndarray:
-        """K_eff⁻¹ e for the contact wire's vertical displacement and slope at ``node``, (2, n)."""
-        cols = self._node_columns.get(node)
-        if cols is None:
-            lay = self.structure.layout
-            unit = sp.csc_matrix(([1.0, 1.0], ([lay.dof(node, CONTACT_W), lay.dof(node, CONTACT_WSLOPE)], [0, 1])),
-                                 shape=(self.structure.n_dofs, 2))
-            cols = self.factor.solve_columns(unit)
-            self.n_solves += 2
-            self._node_columns[node] = cols
-            if len(self._node_columns) > 4:
-                self._node_columns.popitem(last=False)
-        return cols
+    def _slot(self, node: int) -> int:
+        """The slot of ``self._node_columns`` holding K_eff⁻¹ e for the contact wire's vertical
+        displacement and slope at ``node``, solved into the oldest slot if not held."""
+        slot = self._slot_of_node.get(node)
+        if slot is not None:
+            self._slot_of_node.move_to_end(node)
+            return slot
+        if len(self._slot_of_node) < NODES_KEPT:
+            slot = len(self._slot_of_node)
+        else:
+            _, slot = self._slot_of_node.popitem(last=False)
+        lay, columns, window = self.structure.layout, self._node_columns[slot], self._node_windows[slot]
+        columns[:, window[0]:window[1]] = 0.0
+        column_window = np.empty(2, np.int64)
+        for k, component in enumerate((CONTACT_W, CONTACT_WSLOPE)):
+            self._local_solve((lay.dof(node, component),), (1.0,), columns[k], column_window)
+            window[:] = column_window if k == 0 else (min(window[0], column_window[0]),
+                                                      max(window[1], column_window[1]))
+        self._slot_of_node[node] = slot
+        return slot
+
+    def _local_solve(self, dofs, values, out: np.ndarray, window: np.ndarray) -> None:
+        """K_eff⁻¹ b for the load b of ``values`` at ``dofs`` (all in one block) into ``out``, which
+        must be zero outside the window it gets (``window``): :func:`blocksolve.solve_local_into`."""
+        unit, block = self._unit, dofs[0] // BLOCK
+        unit[list(dofs)] = values
+        solve_local_into(*self.factor.factors, unit, block, block, out, window)
+        unit[list(dofs)] = 0.0
+        self.n_local_solves += 1
 
     def wire_height(self, displacement: np.ndarray, x_track: float) -> float:
         dofs, shape = self.contact_interpolation(x_track)
@@ -204,40 +239,37 @@ class CatenaryDynamics:
 
         One call of :func:`kernels.step` does the step's work. Stepping the same ``state``
         again (a co-simulation master iterating at frozen time restores it and retries with
-        another head position) reuses its predictor and right-hand side: one solve and the
-        contact and dropper resolution are redone, with the same result as a full step.
+        another head position) reuses its right-hand side and the forward sweep over it: the
+        backward sweep, the contact and dropper resolution and the correction are redone, with
+        the same result as a full step.
         """
         s = self.scheme
-        element = self._contact_element(x_contact)
+        self._contact_element(x_contact)
         predict = not self._predicted(state)
         ns = state.slack.size
         if ns:
             self._slack[:ns], self._correction[:ns] = state.slack, state.slack_correction
         n = state.displacement.size
         d1, v1, a1 = np.empty(n), np.empty(n), np.empty(n)
-        result = self._result
         ns = kernels.step(state.displacement, state.velocity, state.acceleration, state.contact_force,
                           state.contact_position, predict, ns, self._slack, self._correction, *self._constants,
-                          element.dofs, element.columns, element.dropper_coupling, element.self_block,
-                          element.geometry, x_contact, head_free, head_compliance, self.contact_stiffness,
-                          self.max_active_set_iterations, self._d_pred, self._v_pred, self._operand, self._rhs,
-                          self._start_load, self._scratch, self._new_slack, self._shape, d1, v1, a1, result)
+                          *self._element_args, x_contact, head_free, head_compliance, self.contact_stiffness,
+                          self.max_active_set_iterations, *self._buffers, d1, v1, a1, self._result)
         self.n_solves += 1
         if predict:
             self.n_predictions += 1
             self._last_prediction = ((state.displacement, state.velocity, state.acceleration, state.slack,
                                       state.slack_correction), (state.time, state.contact_force,
                                                                 state.contact_position))
-        force, wire, head, iterations, uplift, lateral = result
+        force, wire, head, iterations, uplift, lateral = self._result.tolist()
         if iterations < 0:
             raise ContactSolveError(f"dropper/contact active set did not settle within "
                                     f"{self.max_active_set_iterations} iteration(s) in the step to "
                                     f"t = {state.time + s.h:.6g} s (h = {s.h:g} s)")
         slack, correction = ((self._slack[:ns].copy(), self._correction[:ns].copy()) if ns
                              else (_NO_SLACK, _NO_CORRECTION))
-        new_state = State(state.time + s.h, d1, v1, a1, slack, correction, float(force), x_contact)
-        return new_state, ContactResult(float(force), float(wire), float(uplift), float(lateral), float(head),
-                                        int(iterations))
+        new_state = State(state.time + s.h, d1, v1, a1, slack, correction, force, x_contact)
+        return new_state, ContactResult(force, wire, uplift, lateral, head, int(iterations))
 
     def _predicted(self, state: State) -> bool:
         """Whether the work buffers hold the predictor and right-hand side of ``state``.

@@ -1,10 +1,11 @@
 """Compiled parts of the catenary's time step: :func:`step` is one whole step in one call.
 
 - ``predict_rhs`` and ``correct``: the operations of
-  :class:`modelkit.integrators.GeneralizedAlpha` fused into single passes over
+  :class:`modelkit.integrators.GeneralizedAlpha` fused into few passes over
   the 9000-odd unknowns (``tests/test_integrators.py`` checks both give the same numbers);
-- ``resolve_contact`` and ``add_response``: the active-set resolution of slack droppers and contact on
-  the reduced system (described in :mod:`catenary_fmu.dynamics`);
+- ``resolve_contact``, ``add_response`` and ``element_setup``: the active-set resolution of slack
+  droppers and contact on the reduced system (described in :mod:`catenary_fmu.dynamics`), the
+  responses added over the windows where they are not zero;
 - ``step``: prediction, right-hand side, the block-tridiagonal solve
   (:mod:`catenary_fmu.blocksolve`), the active set, its response, the correction
   and the outputs at the contact point, into buffers the caller owns (nothing is
@@ -12,80 +13,88 @@
 
 In numpy these cost several times the banded solve itself, in temporaries and
 interpreter overhead; ``make bench`` measures the step against that solve.
-Matrices come stored by diagonals (:func:`by_diagonals`): the catenary's
-matrices have a dozen or so non-zero diagonals, and a product over contiguous
-diagonals vectorises (``make bench``: 1.5–2 times scipy's CSR product).
+Matrices come in chain storage (:mod:`catenary_fmu.chains`): six numbers a row in one pass.
 """
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 from numba import njit
 
-from .blocksolve import solve_into
-from .geometry import CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
-
-
-def by_diagonals(matrix: sp.spmatrix | None, n: int):
-    """(offsets, values) with values[k, i] = A[i, i + offsets[k]]; an empty pair for a missing matrix."""
-    if matrix is None:
-        return np.zeros(0, np.int64), np.zeros((0, n))
-    coo = sp.coo_matrix(matrix)
-    keep = coo.data != 0
-    rows, cols, vals = coo.row[keep], coo.col[keep], coo.data[keep]
-    offsets = np.unique(cols - rows)
-    values = np.zeros((offsets.size, n))
-    np.add.at(values, (np.searchsorted(offsets, cols - rows), rows), vals)
-    return offsets.astype(np.int64), values
+from .blocksolve import backward_into, forward_into
+from .chains import PAD, accumulate, clear_ends, spread_pair
+from .geometry import CONTACT_V, CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
 
 
 @njit(cache=True, boundscheck=False)
-def _accumulate(out, offsets, values, x, scale):  # pragma: no cover - compiled
-    """out += scale · A x for A stored by diagonals.
+def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, work,
+                rhs):  # pragma: no cover - compiled
+    """The right-hand side r of K_eff d₁ = r (see GeneralizedAlpha.rhs), the predictors d̃, ṽ
+    computed on the way (:func:`correct` computes them again, the same numbers, rather than
+    keep them):
 
-    Each diagonal is one loop over slices: the compiler then sees contiguous,
-    independent operands and vectorises it (a row-wise sum measured 3.5x slower).
-    """
-    n = out.size
-    for k in range(offsets.size):
-        off = offsets[k]
-        lo, hi = max(0, -off), min(n, n - off)
-        target, diagonal, source = out[lo:hi], values[k, lo:hi], x[lo + off:hi + off]
-        for i in range(hi - lo):
-            target[i] += scale * diagonal[i] * source[i]
+        r = c_k F₁ + α_f F₀ + M u_M + K u_K,  u_M = c_m d̃ − α_m a + a_R e,  u_K = −α_f d + b_R e,
 
-
-@njit(cache=True, boundscheck=False)
-def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, damping, damped,
-                d_pred, v_pred, work, rhs):  # pragma: no cover - compiled
-    """Predictors d̃, ṽ and the right-hand side r of K_eff d₁ = r (see GeneralizedAlpha.rhs).
-
-    ``coefficients`` = (h, β, γ, α_m, α_f, c_m, c_c, c_k); each matrix is a
-    :func:`by_diagonals` pair.
+    e = c_c d̃ − c_k ṽ − α_f v the operand of the Rayleigh damping C = a_R M + b_R K, folded into
+    the products of M and K (the K product only when α_f or b_R is not zero). ``coefficients`` =
+    (h, β, γ, α_m, α_f, c_m, c_c, c_k, a_R, b_R); ``mass`` and ``stiffness`` as
+    :func:`catenary_fmu.chains.by_chains` stores them; ``work`` (4, n + 16): the two operands.
     """
     h, beta, gamma = coefficients[0], coefficients[1], coefficients[2]
     alpha_m, alpha_f, c_m, c_c, c_k = coefficients[3], coefficients[4], coefficients[5], coefficients[6], coefficients[7]
-    for i in range(d.size):
-        d_pred[i] = d[i] + h * v[i] + h * h * (0.5 - beta) * a[i]
-        v_pred[i] = v[i] + h * (1.0 - gamma) * a[i]
-        work[i] = c_m * d_pred[i] - alpha_m * a[i]
-        rhs[i] = c_k * load_new[i] + alpha_f * load_old[i]
-    _accumulate(rhs, mass[0], mass[1], work, 1.0)
-    if alpha_f != 0.0:
-        _accumulate(rhs, stiffness[0], stiffness[1], d, -alpha_f)
-    if damped:
+    a_r, b_r = coefficients[8], coefficients[9]
+    damped = a_r != 0.0 or b_r != 0.0
+    with_stiffness = alpha_f != 0.0 or b_r != 0.0
+    work_m, work_k = work[0:2], work[2:4]
+    clear_ends(work_m)
+    clear_ends(work_k)
+    # The operands first into the second row of each work space (a plain loop, which vectorises:
+    # the test for u_K outside it), then spread in place.
+    u_m, u_k = work_m[1], work_k[1]
+    if with_stiffness:
         for i in range(d.size):
-            work[i] = c_c * d_pred[i] - c_k * v_pred[i] - alpha_f * v[i]
-        _accumulate(rhs, damping[0], damping[1], work, 1.0)
+            u_m[PAD + i], u_k[PAD + i] = _operands(d[i], v[i], a[i], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k,
+                                                   a_r, b_r, damped)
+    else:
+        for i in range(d.size):
+            u_m[PAD + i] = _operands(d[i], v[i], a[i], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r,
+                                     damped)[0]
+    for q in range(0, d.size, 2):
+        spread_pair(work_m, q, u_m[PAD + q], u_m[PAD + q + 1])
+        if with_stiffness:
+            spread_pair(work_k, q, u_k[PAD + q], u_k[PAD + q + 1])
+    for i in range(d.size):
+        rhs[i] = c_k * load_new[i] + alpha_f * load_old[i]
+    accumulate(rhs, mass, work_m)
+    if with_stiffness:
+        accumulate(rhs, stiffness, work_k)
+
+
+@njit(cache=True, inline="always")
+def _operands(d, v, a, h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r,
+              damped):  # pragma: no cover - compiled
+    """u_M and u_K of :func:`predict_rhs` of one unknown (d, v, a its values: scalars, so that
+    the inlined call takes no reference counts in the loop)."""
+    d_pred = d + h * v + h * h * (0.5 - beta) * a
+    u_m = c_m * d_pred - alpha_m * a
+    u_k = -alpha_f * d
+    if damped:
+        v_pred = v + h * (1.0 - gamma) * a
+        e = c_c * d_pred - c_k * v_pred - alpha_f * v
+        u_m = u_m + a_r * e
+        u_k = u_k + b_r * e
+    return u_m, u_k
 
 
 @njit(cache=True, boundscheck=False)
-def correct(d1, d_pred, v_pred, beta, gamma, h, v1, a1):  # pragma: no cover - compiled
-    """Velocity and acceleration at the step end (see GeneralizedAlpha.correct)."""
+def correct(d1, d, v, a, beta, gamma, h, v1, a1):  # pragma: no cover - compiled
+    """Velocity and acceleration at the step end from d₁ and the step start's d, v, a (see
+    GeneralizedAlpha.predict and .correct)."""
     inv = 1.0 / (beta * h * h)
     for i in range(d1.size):
-        a1[i] = (d1[i] - d_pred[i]) * inv
-        v1[i] = v_pred[i] + gamma * h * a1[i]
+        d_pred = d[i] + h * v[i] + h * h * (0.5 - beta) * a[i]
+        v_pred = v[i] + h * (1.0 - gamma) * a[i]
+        a1[i] = (d1[i] - d_pred) * inv
+        v1[i] = v_pred + gamma * h * a1[i]
 
 
 @njit(cache=True, boundscheck=False)
@@ -201,21 +210,65 @@ def resolve_contact(d0, top, bottom, preload, kd, dropper_coupling, droppers_lin
 
 
 @njit(cache=True, boundscheck=False)
-def add_response(d1, weighted_force, shape, element_columns, ns, slack, correction, w,
-                 dropper_columns):  # pragma: no cover - compiled
+def add_response(d1, weighted_force, shape, first_columns, second_columns, element_window, ns, slack, correction, w,
+                 dropper_columns, dropper_windows):  # pragma: no cover - compiled
     """d₁ += w f Σ_k N_k g_k + Σ_slack w c_j g_j: the response to the contact force and the slack
-    droppers' corrections (``weighted_force`` = w f), the contact's four columns in one pass."""
+    droppers' corrections (``weighted_force`` = w f), the contact's four columns (``first_columns``,
+    ``second_columns``: those of the element's two nodes) in one pass.
+
+    Each column is zero outside its window (:func:`blocksolve.solve_local_into`), so only the
+    window is added: ``element_window`` for the element's four, ``dropper_windows[j]`` for g_j.
+    """
     if weighted_force != 0.0:  # a zero N_k adds zeros
         w0, w1, w2, w3 = (weighted_force * shape[0], weighted_force * shape[1], weighted_force * shape[2],
                           weighted_force * shape[3])
-        g0, g1, g2, g3 = element_columns[0], element_columns[1], element_columns[2], element_columns[3]
-        for i in range(d1.size):
+        g0, g1, g2, g3 = first_columns[0], first_columns[1], second_columns[0], second_columns[1]
+        for i in range(element_window[0], element_window[1]):
             d1[i] = d1[i] + w0 * g0[i] + w1 * g1[i] + w2 * g2[i] + w3 * g3[i]
     for p in range(ns):
+        j = slack[p]
         weight = w * correction[p]
-        column = dropper_columns[slack[p]]
-        for i in range(d1.size):
+        column = dropper_columns[j]
+        for i in range(dropper_windows[j, 0], dropper_windows[j, 1]):
             d1[i] += weight * column[i]
+
+
+@njit(cache=True, boundscheck=False)
+def element_setup(e, node_x, stagger, static, first_columns, first_window, second_columns, second_window, top,
+                  bottom, dofs, geometry, window, dropper_coupling, self_block):  # pragma: no cover - compiled
+    """What the reduced system needs of contact-wire element e, into the buffers of
+    :class:`catenary_fmu.dynamics._ContactElement` (``dofs``, ``geometry``, ``window``,
+    ``dropper_coupling``, ``self_block``: see there), from the columns g_k of its two nodes and
+    their windows.
+
+    b_j · g_k is read from a column only inside its window (outside it is zero): a column is
+    mostly far from the cache, and 90 droppers' reads from memory would cost more than the rest.
+    """
+    first, second = DOFS_PER_NODE * e, DOFS_PER_NODE * (e + 1)
+    dofs[0], dofs[1] = first + CONTACT_W, first + CONTACT_WSLOPE
+    dofs[2], dofs[3] = second + CONTACT_W, second + CONTACT_WSLOPE
+    x0 = node_x[e]
+    geometry[0], geometry[1], geometry[2], geometry[3] = x0, node_x[e + 1] - x0, stagger[e], stagger[e + 1]
+    for k in range(4):
+        dofs[4 + k] = dofs[k] + (CONTACT_V - CONTACT_W)
+        geometry[4 + k] = static[dofs[k]]
+    window[0], window[1] = min(first_window[0], second_window[0]), max(first_window[1], second_window[1])
+    _column_couplings(first_columns, first_window, top, bottom, dofs, 0, dropper_coupling, self_block)
+    _column_couplings(second_columns, second_window, top, bottom, dofs, 2, dropper_coupling, self_block)
+
+
+@njit(cache=True, boundscheck=False)
+def _column_couplings(columns, window, top, bottom, dofs, row, dropper_coupling,
+                      self_block):  # pragma: no cover - compiled
+    """Rows ``row``, ``row`` + 1 of :func:`element_setup`'s couplings, from one node's two columns."""
+    start, end = window[0], window[1]
+    for k in range(2):
+        for j in range(top.size):
+            t, b = top[j], bottom[j]
+            inside = start <= t and t < end and start <= b and b < end
+            dropper_coupling[row + k, j] = columns[k, b] - columns[k, t] if inside else 0.0
+        for m in range(4):
+            self_block[row + k, m] = columns[k, dofs[m]]
 
 
 @njit(cache=True, boundscheck=False)
@@ -243,25 +296,28 @@ def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force,
 
 @njit(cache=True, boundscheck=False)
 def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
-         coefficients, load, mass_offsets, mass_values, stiffness_offsets, stiffness_values,
-         damping_offsets, damping_values, damped, node_x, lower, diag_inv, upper, lower_cross,
-         diag_inv_cross, upper_cross, cross,
+         coefficients, load, mass_pairs, mass_start, mass_rows, mass_cols, mass_values, stiffness_pairs,
+         stiffness_start, stiffness_rows, stiffness_cols, stiffness_values, node_x, lower, diag_inv, upper,
+         lower_cross, diag_inv_cross, upper_cross, cross,
          top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
-         element_dofs, element_columns, element_dropper_coupling, element_self_block, element_geometry,
+         dropper_windows, element_dofs, first_columns, second_columns, element_window, element_dropper_coupling,
+         element_self_block, element_geometry,
          x_contact, head_free, head_compliance, kc, max_iterations,
-         d_pred, v_pred, work, rhs, start_load, scratch, new_slack, shape, d1, v1, a1,
+         work, rhs, start_load, scratch, new_slack, shape, d1, v1, a1,
          result):  # pragma: no cover - compiled
     """One whole time step of the catenary (see :meth:`catenary_fmu.dynamics.CatenaryDynamics.step`).
 
     From the state (d, v, a; ``slack[:ns]`` and ``correction[:ns]`` its slack droppers and their
     corrections, overwritten with the new ones; its contact force at ``contact_x``): if
-    ``predict``, the predictors and right-hand side into ``d_pred``, ``v_pred``, ``rhs`` (else those
-    of the state are there already); the solve with every dropper linear and no contact into
-    ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
-    ``element_dofs`` = the contact wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element
-    under ``x_contact``, ``element_geometry`` = (x₀, length, stagger₀, stagger₁, static heights at
-    the four w unknowns). Returns the number of slack droppers; ``result`` = (contact force, wire
-    height, head height, iterations or −1 if unsettled, uplift, lateral position).
+    ``predict``, the right-hand side into ``rhs`` and the solve's forward sweep over it, in place
+    (else that of the state is there already); the solve (its backward sweep) with every dropper
+    linear and no contact into ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
+    ``mass_*`` and ``stiffness_*``: the fields of :class:`catenary_fmu.chains.Chains` (arrays pass
+    to a compiled function faster than a named tuple of them). ``element_dofs`` = the contact
+    wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element under ``x_contact``, ``element_geometry`` = (x₀, length, stagger₀, stagger₁, static heights at
+    the four w unknowns); ``first_columns``, ``second_columns``, ``element_window`` its columns as
+    :func:`add_response` takes them. Returns the number of slack droppers; ``result`` = (contact
+    force, wire height, head height, iterations or −1 if unsettled, uplift, lateral position).
     """
     h, beta, gamma, alpha_f, w = coefficients[0], coefficients[1], coefficients[2], coefficients[4], coefficients[7]
     if predict:
@@ -270,10 +326,10 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
             _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force, contact_x, shape,
                         start_load)
             load_old = start_load
-        predict_rhs(d, v, a, load, load_old, coefficients, (mass_offsets, mass_values),
-                    (stiffness_offsets, stiffness_values), (damping_offsets, damping_values), damped,
-                    d_pred, v_pred, work, rhs)
-    solve_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, d1)
+        predict_rhs(d, v, a, load, load_old, coefficients, (mass_pairs, mass_start, mass_rows, mass_cols, mass_values),
+                    (stiffness_pairs, stiffness_start, stiffness_rows, stiffness_cols, stiffness_values), work, rhs)
+        forward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, rhs)
+    backward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, d1)
 
     x0, length = element_geometry[0], element_geometry[1]
     xi = (x_contact - x0) / length
@@ -281,8 +337,9 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
     ns = resolve_contact(d1, top, bottom, preload, kd, dropper_coupling, droppers_linear, element_dofs,
                           element_dropper_coupling, element_self_block, shape, head_free, head_compliance, kc, w,
                           contact_force > 0.0, max_iterations, slack, ns, correction, scratch, new_slack, result)
-    add_response(d1, w * result[0], shape, element_columns, ns, slack, correction, w, dropper_columns)
-    correct(d1, d_pred, v_pred, beta, gamma, h, v1, a1)
+    add_response(d1, w * result[0], shape, first_columns, second_columns, element_window, ns, slack, correction, w,
+                 dropper_columns, dropper_windows)
+    correct(d1, d, v, a, beta, gamma, h, v1, a1)
 
     static = 0.0
     lateral = 0.0
