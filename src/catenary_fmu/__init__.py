@@ -7,6 +7,12 @@ with slack droppers and the moving contact). :func:`build` chains them; :func:`c
 """
 from __future__ import annotations
 
+from pathlib import Path
+
+from modelkit.numba_caches import drop_stale_caches
+
+drop_stale_caches(Path(__file__).parent)  # before any kernel is imported (see modelkit.numba_caches)
+
 from modelkit.integrators import GeneralizedAlpha
 
 from .dynamics import CatenaryDynamics
