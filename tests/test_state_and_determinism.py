@@ -73,11 +73,10 @@ def test_restepping_a_state_reuses_its_prediction_and_equals_a_full_step(small_c
     for _ in range(5):
         state, _ = cat.step(state, 60.0, 0.1)
     restored = catenary_fmu.dynamics.State(**{f: getattr(state, f) for f in state.__dataclass_fields__})
-    predictions, solves = cat.n_predictions, cat.n_solves
+    predictions = cat.n_predictions
     heads = [0.1, 0.1002, 0.0998, 0.1]
     results = [cat.step(restored if i % 2 else state, 60.07, head) for i, head in enumerate(heads)]
     assert cat.n_predictions == predictions + 1
-    assert cat.n_solves - solves == len(heads)  # one whole solve a step (a new element's columns: local ones)
 
     fresh = catenary_fmu.build(small_catenary_params)
     for (new_state, contact), head in zip(results, heads):

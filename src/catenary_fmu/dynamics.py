@@ -14,8 +14,8 @@ iteration finds which droppers are slack and whether the pantograph touches,
 so a change of dropper state within a step is resolved in that step. The
 dropper columns ``g_j`` are computed once; the contact columns when the
 pantograph enters an element. Each column is a local solve
-(:func:`blocksolve.solve_local_into`): zero, but for less than 1e-30 of its peak,
-beyond a few dozen node positions from its load.
+(:func:`blocksolve.solve_local_into`): zero beyond the few dozen node positions from its load
+where it exceeds 1e-30 of its peak (within 1e-28 of the peak of a whole solve).
 
 The head may be given (``head_compliance = 0``) or coupled strongly: the caller
 passes the head position it would reach without contact force and its
@@ -213,6 +213,8 @@ class CatenaryDynamics:
         """K_eff⁻¹ b for the load b of ``values`` at ``dofs`` (all in one block) into ``out``, which
         must be zero outside the window it gets (``window``): :func:`blocksolve.solve_local_into`."""
         unit, block = self._unit, dofs[0] // BLOCK
+        if any(dof // BLOCK != block for dof in dofs):  # (a dropper joins the two wires at one node position)
+            raise ValueError(f"a local solve's load must lie in one block of {BLOCK} unknowns, got unknowns {list(dofs)}")
         unit[list(dofs)] = values
         solve_local_into(*self.factor.factors, unit, block, block, out, window)
         unit[list(dofs)] = 0.0
@@ -251,6 +253,8 @@ class CatenaryDynamics:
             self._slack[:ns], self._correction[:ns] = state.slack, state.slack_correction
         n = state.displacement.size
         d1, v1, a1 = np.empty(n), np.empty(n), np.empty(n)
+        if predict:  # the buffers are overwritten from here on: a step that raises leaves no state's prediction
+            self._last_prediction = None
         ns = kernels.step(state.displacement, state.velocity, state.acceleration, state.contact_force,
                           state.contact_position, predict, ns, self._slack, self._correction, *self._constants,
                           *self._element_args, x_contact, head_free, head_compliance, self.contact_stiffness,

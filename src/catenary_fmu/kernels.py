@@ -13,7 +13,7 @@
 
 In numpy these cost several times the banded solve itself, in temporaries and
 interpreter overhead; ``make bench`` measures the step against that solve.
-Matrices come in chain storage (:mod:`catenary_fmu.chains`): six numbers a row in one pass.
+Matrices come in chain storage (:mod:`catenary_fmu.chains`): four numbers a row and a few point entries.
 """
 from __future__ import annotations
 

@@ -233,7 +233,7 @@ def run_scenario_command(args) -> int:
             raise
         if isinstance(err, KeyboardInterrupt):
             rows = "results so far" if summary.get("steps") else "what was done"
-            say(f"pantocat: {summary['reason']}; {rows} in {out} (summary.json: incomplete, interrupted)")
+            say(f"pantocat: {summary['reason']}; {rows} in {out} (summary.json: incomplete, {summary['status']})")
             return exit_status(err)
         if refused_before_stepping(err):
             say(f"pantocat: error: {as_option(err)} (recorded in {out / 'summary.json'})")

@@ -454,7 +454,6 @@ def ship_compiled_kernels(fmu: Path, info: dict) -> int:
     import subprocess
 
     from fmuruntime.bundle import BUNDLE_DIR, CACHE_ENV
-    from modelkit.numba_caches import CACHE_SUFFIXES, DIGEST_FILE
 
     with tempfile.TemporaryDirectory(prefix="pantocat-kernels-") as tmp:
         run = subprocess.run([sys.executable, "-c", _WARM_UP, str(fmu)], env={**os.environ, CACHE_ENV: tmp},
@@ -462,9 +461,7 @@ def ship_compiled_kernels(fmu: Path, info: dict) -> int:
         if run.returncode != 0:
             raise BuildError(f"running {fmu.name} to compile its kernels failed:\n{run.stderr[-3000:]}")
         root = Path(tmp) / info["id"]
-        # the compiled kernels, and the digest of the sources they came from (modelkit.numba_caches)
-        compiled = sorted(path for path in root.rglob("__pycache__/*")
-                          if path.suffix in CACHE_SUFFIXES or path.name == DIGEST_FILE)
+        compiled = sorted(path for path in root.rglob("__pycache__/*") if path.suffix in (".nbi", ".nbc"))
         with zipfile.ZipFile(fmu, "a", compression=zipfile.ZIP_DEFLATED) as zf:
             for path in compiled:
                 zf.write(path, f"resources/{BUNDLE_DIR}/{path.relative_to(root).as_posix()}")

@@ -7,7 +7,7 @@ compiled) and ``vehicle_model``, the FMI slave ``fmu/pantograph_vehicle_slave.py
 """
 from pathlib import Path
 
-from modelkit.numba_caches import drop_stale_caches
+from modelkit.numba_caches import key_caches_by_package
 
-drop_stale_caches(Path(__file__).parent)  # before any kernel is imported (see modelkit.numba_caches)
+key_caches_by_package(Path(__file__).parent)  # before any kernel is imported (see modelkit.numba_caches)
 

@@ -62,7 +62,7 @@ from .multibody.integrator import ConvergenceError, State, Stepper, scheme_param
 from .multibody.loads import ELECTROMAGNETIC_INPUTS, EXTERNAL_INPUTS as EXTERNAL_LOADS, ROLLING_MOMENT_INPUT
 from .multibody.pantograph import Pantograph, build, static_characteristic
 from .track import TabulatedTrack, TrackProfile
-from .vehicle import CAR_BODY, Vehicle, VehicleState, at_rest_on
+from .vehicle import Vehicle, VehicleState, at_rest_on
 
 STEPPERS_KEPT = 4
 # External loads on the pantograph (the force-table FMUs' outputs), the multibody system's input names
@@ -73,7 +73,6 @@ LOAD_INPUTS = (*EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS)
 # The head's roll coordinate's inputs (out of the chain's plane).
 ROLL_INPUTS = ("lateral_position_m", ROLLING_MOMENT_INPUT)
 INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS, *ROLL_INPUTS)
-BODY_ROLL = CAR_BODY + 2
 WHEELS = kernel.WHEELS
 RAIL_SLOPE_STEP_M = 1e-3    # central difference of the rail profile (shortest wavelength 3 m: error ~ 1e-7)
 VEHICLE_TOLERANCE_M, VEHICLE_MAX_ITERATIONS = 1e-13, 30     # vehicle.step's defaults
@@ -331,7 +330,8 @@ class PantographVehicleModel:
         """The car body's roll angle, rate and acceleration (the head support's: the frame is stiff laterally)."""
         if vehicle is None:
             return 0.0, 0.0, 0.0
-        return float(vehicle.q[BODY_ROLL]), float(vehicle.v[BODY_ROLL]), float(vehicle.a[BODY_ROLL])
+        roll = kernel.BODY_ROLL
+        return float(vehicle.q[roll]), float(vehicle.v[roll]), float(vehicle.a[roll])
 
     # -- the protocol -------------------------------------------------------------------------------
     def initial_state(self, inputs, t: float) -> RunningPantographVehicle:
