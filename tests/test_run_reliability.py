@@ -70,6 +70,7 @@ def test_a_bad_pantograph_parameter_is_reported_with_its_reason(project_tree, tm
     assert run(project_tree, tmp_path, "--stop-time", "0.01", "--set", "Pantograph.head.mass_kg=-1") == 2
     err = one_line(capsys.readouterr().err)
     assert "component 'Pantograph'" in err and "'head.mass_kg' must be positive" in err
+    assert "PyObject_CallMethod" not in err   # pythonfmu's echo of the same exception, left out
 
 
 @pytest.mark.parametrize("assignment, reason", [

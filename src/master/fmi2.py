@@ -25,6 +25,7 @@ import atexit
 import hashlib
 import itertools
 import logging
+import re
 import shutil
 import sys
 import tempfile
@@ -51,6 +52,9 @@ try:  # formats the printf-style messages of the FMU (as fmpy itself does)
 except Exception:  # pragma: no cover - fmpy without its logging library
     addLoggerProxy = None
 
+# pythonfmu's C wrapper logs this after every exception a Python slave raises, after the slave's
+# own message; it adds nothing to that message (kept when it is the only one).
+_WRAPPER_ECHO = re.compile(r"Fatal py exception encountered: \[\w+\] PyObject_CallMethod unknown error")
 # fmi2Discard/Error/Fatal messages also go into the FMUError the master raises (or the
 # reason of a rejected step): logged at INFO, not to stderr by default
 _LEVELS = {0: logging.DEBUG, 1: logging.WARNING, 2: logging.INFO, 3: logging.INFO,
@@ -229,10 +233,12 @@ class Slave:
         return result
 
     def _failure(self, function: str, status: int, mark: int) -> FMUError:
-        """The error of a failed call: its status and the messages the FMU logged since ``mark``."""
+        """The error of a failed call: its status and the messages the FMU logged since ``mark``
+        (without a wrapper's echo of the same exception, when the FMU said what went wrong)."""
         new = min(self._count - mark, 3)
-        news = list(self.messages)[-new:] if new else []
-        detail = "; ".join(" ".join(m.split()) for _s, _c, m in news)
+        news = [" ".join(m.split()) for _s, _c, m in (list(self.messages)[-new:] if new else [])]
+        said = [m for m in news if not _WRAPPER_ECHO.match(m)]
+        detail = "; ".join(said or news)
         error = FMUError(self.name, function, status, time=self.time, detail=detail)
         error.terminated = False
         if status == 2:  # fmi2Discard: does the slave also ask to terminate?
