@@ -150,13 +150,9 @@ def run_ablation(scenario_path: Path, out_dir: Path, *, speed_kmh: float | None 
                 if seed is not None:
                     run_overrides.update({name: seed for name in seed_parameters})
                 name = case.name if seed is None else f"{case.name}_seed{seed}"
-                row = {"case": case.name, "seed": seed,
-                       **run_case(case_scenario, folder.file(name), run_overrides, stop_time, progress)}
-                runs.append(row)
+                runs.append({"case": case.name, "seed": seed,
+                             **run_case(case_scenario, folder.file(name), run_overrides, stop_time, progress)})
                 folder.save()
-                if progress:
-                    print(f"  {name}: {row['status']}" + (f" ({row['reason']})" if row["reason"] else ""),
-                          file=sys.stderr)
     except BaseException as err:
         _write_tables(folder, changes, runs, len(seed_list))
         folder.finish("interrupted" if isinstance(err, KeyboardInterrupt) else "failed",

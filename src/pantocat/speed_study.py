@@ -17,7 +17,6 @@ the scenario's own run covers (its stop time scaled by its own speed over the ru
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import pandas as pd
@@ -59,13 +58,9 @@ def run_speed_study(scenario_path: Path, speeds_kmh, out_dir: Path, *, speed_par
     try:
         for speed in speeds:
             run_folder = folder.file(f"{speed:g}kmh")
-            row = {"speed_kmh": speed, **run_case(scenario_path, run_folder, {**overrides, parameter: speed},
-                                                   stop_times[speed], progress)}
-            rows.append(row)
+            rows.append({"speed_kmh": speed, **run_case(scenario_path, run_folder, {**overrides, parameter: speed},
+                                                        stop_times[speed], progress, label=f"{speed:g} km/h")})
             folder.save()
-            if progress:
-                print(f"  {speed:g} km/h: {row['status']}" + (f" ({row['reason']})" if row["reason"] else ""),
-                      file=sys.stderr)
     except BaseException as err:
         _write_tables(folder, rows)
         folder.finish("interrupted" if isinstance(err, KeyboardInterrupt) else "failed",

@@ -90,11 +90,21 @@ def _text(value) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
-def run_case(scenario: Path, folder: Path, overrides: dict, stop_time: float | None, progress: bool) -> dict:
+def run_case(scenario: Path, folder: Path, overrides: dict, stop_time: float | None, progress: bool,
+             label: str | None = None) -> dict:
     """One run of a study: ``pantocat run scenario`` into ``folder``; its row (see the module docstring).
+    With ``progress``, a line on stderr says how it ended, named ``label`` (default: the folder's name).
 
     A KeyboardInterrupt propagates (the study stops); every other failure of the run is the row's.
     """
+    row = _run_row(scenario, folder, overrides, stop_time, progress)
+    if progress:
+        print(f"  {label or folder.name}: {row['status']}" + (f" ({row['reason']})" if row["reason"] else ""),
+              file=sys.stderr)
+    return row
+
+
+def _run_row(scenario: Path, folder: Path, overrides: dict, stop_time: float | None, progress: bool) -> dict:
     row = {"status": "failed", "reason": None, "folder": folder.name, "scenario": str(scenario),
            "overrides": dict(overrides), "command": rerun_command(scenario, folder, overrides, stop_time),
            "stop_time_s": stop_time, "wall_time_s": None, **{key: None for key in STATISTICS}}
