@@ -126,6 +126,9 @@ def table_warnings(scenario, overrides: dict) -> list[str]:
     PantographVehicle and Catenary FMUs take their start values from; a run that changes one of
     the values a table depends on gets the default pantograph's loads.
     """
+    tables = {model: component_of_model(scenario, model) for model in ("Aerodynamics", "Electromagnetics")}
+    if not any(tables.values()):
+        return []   # (and the table packages not imported for the runs that have none)
     from aero_fmu.table import MULTIBODY_SECTIONS as AIR_SECTIONS
     from em_fmu.table import CATENARY_PARAMETERS, MULTIBODY_SECTIONS as CURRENT_SECTIONS
 
@@ -135,7 +138,7 @@ def table_warnings(scenario, overrides: dict) -> list[str]:
                "Electromagnetics": [(pantograph, CURRENT_SECTIONS, ()), (catenary, (), CATENARY_PARAMETERS)]}
     warnings = []
     for model, sources in depends.items():
-        table = component_of_model(scenario, model)
+        table = tables[model]
         if table is None:
             continue
         changed = []
