@@ -5,8 +5,9 @@ Sections:
 1. Standalone EN 50318 run at 250 km/h with the full default model (10 spans,
    1 ms step), repeated 3 times after a short warm-up run that loads the numba
    caches: median wall time of the time loop, real-time factor (wall /
-   simulated), cost per step, whole and local solves per step. Hard target:
-   real-time factor <= 0.5; aim: 0.1 (issue 14; reported, not enforced).
+   simulated), cost per step and of it the pantograph's step and the recording
+   (one compiled call), whole and local solves per step. Hard target: real-time
+   factor <= 0.5; aim: 0.1 (issue 14; reported, not enforced).
 2. Solver floor and the split of the catenary step: one ``BlockTridiagonal.solve``
    of the same catenary, how far the time step is from it, (loop wall time) /
    (solve cost x steps) and (loop wall time) / (solve cost x solves made); the cost
@@ -164,12 +165,32 @@ def warm_up():
     simulate(catenary_defaults().with_overrides({"geometry.n_spans": 2}), pantograph_parameters())
 
 
+def pantograph_and_recording_call(run):
+    """The standalone step's work besides the catenary's: one call of
+    ``lumped_kernel.finish_record_and_predict`` with the run's sizes (its record, its arms)."""
+    from modelkit.integrators import GeneralizedAlpha
+    from pantograph_fmu import lumped_kernel
+    from pantograph_fmu.lumped import LumpedPantograph, PantographDynamics
+    pp = pantograph_parameters()
+    pantograph = PantographDynamics(LumpedPantograph.from_parameters(pp),
+                                    GeneralizedAlpha.named(pp["solver.integrator"], run.time_step_s,
+                                                           pp["solver.hht_alpha"]))
+    record = run.history.to_numpy(dtype=float)
+    arms = run.history.columns.str.startswith("uplift_support_").sum()
+    motion, free = np.empty(lumped_kernel.STATE), np.zeros(lumped_kernel.STATE)
+    displacement, arm_dofs, static_arms = np.zeros(10 * arms), np.arange(arms) * 10, np.zeros(arms)
+    return lambda: lumped_kernel.finish_record_and_predict(pantograph.table, motion, free, 120.0, record, 1, 0.001,
+                                                           1.0, 0.0, 0.0, 0.0, 1, displacement, arm_dofs,
+                                                           static_arms)
+
+
 def measure_standalone():
     runs = [simulate(catenary_defaults(), pantograph_parameters()) for _ in range(REPEATS)]
     walls = [r.wall_time_s for r in runs]
     first = runs[0]
     wall = statistics.median(walls)
     return {
+        "pantograph_and_recording_s": median_seconds_per_call(pantograph_and_recording_call(first)),
         "wall_s": wall,
         "walls_s": walls,
         "simulated_s": first.simulated_time_s,
@@ -191,6 +212,8 @@ def print_standalone(run):
         ("real-time factor", f"{rtf:8.3f}     target <= {RTF_TARGET}: {'PASS' if rtf <= RTF_TARGET else 'FAIL'}, "
                              f"aim {RTF_AIM}: {'reached' if rtf <= RTF_AIM else 'not reached'}"),
         ("cost per step", f"{run['us_per_step']:8.1f} us"),
+        ("of which pantograph and recording", f"{run['pantograph_and_recording_s'] * 1e6:8.1f} us   (one compiled call, "
+                                              f"lumped_kernel.finish_record_and_predict; the catenary's step: 2b)"),
         ("banded solves per step", f"{run['solves_per_step']:8.3f}"),
         ("local solves per step", f"{run['local_solves_per_step']:8.3f}   (contact-wire columns of a new "
                                   f"element: a few dozen blocks each, see 2b)"),

@@ -75,7 +75,7 @@ MODELS = {
                           ("numpy", "scipy.sparse", "numba"), ("numpy", "scipy", "numba"),
                           "catenary_fmu/fmu/README.md"),
     "Pantograph": ModelSpec("Pantograph", "pantograph_fmu/fmu/pantograph_slave.py", ("pantograph_fmu",),
-                            ("numpy",), ("numpy",), "pantograph_fmu/fmu/README.md"),
+                            ("numpy", "numba"), ("numpy", "numba"), "pantograph_fmu/fmu/README.md"),
     "PantographVehicle": ModelSpec("PantographVehicle", "pantograph_fmu/fmu/pantograph_vehicle_slave.py",
                                    ("pantograph_fmu",), ("numpy", "scipy.optimize", "numba"),
                                    ("numpy", "scipy", "numba"), "pantograph_fmu/fmu/PantographVehicle.md"),

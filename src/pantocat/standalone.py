@@ -18,6 +18,7 @@ import catenary_fmu
 from catenary_fmu.static_contact import StaticContactSolver
 from catenary_fmu.geometry import CONTACT_W
 from modelkit.integrators import GeneralizedAlpha
+from pantograph_fmu import lumped_kernel as kernel
 from pantograph_fmu.lumped import LumpedPantograph, PantographDynamics
 
 
@@ -65,24 +66,25 @@ def simulate(catenary_params, pantograph_params, progress: bool = False) -> RunR
     # Strongly coupled, this solver solves the initialization loop itself: the exact static contact,
     # whatever initial.use_contact_force_input asks of the FMU (how the FMU starts where a master does not).
     force, displacement, q = static_contact(catenary, model, x_start)
-    pan_state = pantograph.state_at_rest(force)
-    pan_state.position[:] = q
     cat_state = catenary.state_at_rest(displacement, contact_force=force, contact_position=x_start)
+    # The pantograph's state (position, velocity, acceleration) and its free step, stepped in place.
+    motion, free = np.concatenate([q, np.zeros(4)]), np.empty(kernel.STATE)  # at rest: no velocity, no acceleration
 
     static = catenary.shape.displacement
     arm_dofs = lay.dof(catenary.structure.arm_nodes, CONTACT_W)
+    static_arms = static[arm_dofs]
+    # in the order kernel.finish_record_and_predict writes a row, the arm uplifts last
     columns = ["time", "position_m", "contact_force_N", "wire_height_m", "uplift_contact_m",
-               "lateral_position_m", "head_height_m", "frame_height_m", "active_set_iterations"]
+               "lateral_position_m", "head_height_m", "frame_height_m", "active_set_iterations",
+               *(support_column(k) for k in range(arm_dofs.size))]
     record = np.empty((n_steps + 1, len(columns)))
-    arms = np.empty((n_steps + 1, arm_dofs.size))
-
-    def store(i, t, x, f, wire, uplift, lateral, iterations):
-        record[i] = (t, x, f, wire, uplift, lateral, pan_state.position[0], pan_state.position[1], iterations)
-        arms[i] = cat_state.displacement[arm_dofs] - static[arm_dofs]
-
     wire = catenary.wire_height(displacement, x_start)
-    store(0, 0.0, x_start, force, wire, wire - catenary.wire_height(static, x_start),
-          catenary.lateral_position(displacement, x_start), 0)
+    record[0] = (0.0, x_start, force, wire, wire - catenary.wire_height(static, x_start),
+                 catenary.lateral_position(displacement, x_start), q[0], q[1], 0,
+                 *(displacement[arm_dofs] - static_arms))
+    table, compliance = pantograph.table, pantograph.head_compliance
+    kernel.free_step(table, motion, force, kernel.NO_EXTERNAL, kernel.NO_EXTERNAL, free)
+    head_free = float(free[0])
     steps = range(1, n_steps + 1)
     if progress:
         from tqdm import tqdm
@@ -90,16 +92,13 @@ def simulate(catenary_params, pantograph_params, progress: bool = False) -> RunR
     start = time.perf_counter()
     for i in steps:
         x = x_start + speed * h * i
-        head_free, compliance, prediction = pantograph.predict_head(pan_state)
         cat_state, contact = catenary.step(cat_state, x, head_free, compliance)
-        pan_state = pantograph.finish(prediction, contact.force_N)
-        store(i, i * h, x, contact.force_N, contact.wire_height_m, contact.uplift_m, contact.lateral_position_m,
-              contact.iterations)
+        head_free = kernel.finish_record_and_predict(
+            table, motion, free, contact.force_N, record, i, i * h, x, contact.wire_height_m, contact.uplift_m,
+            contact.lateral_position_m, contact.iterations, cat_state.displacement, arm_dofs, static_arms)
     wall = time.perf_counter() - start
     history = pd.DataFrame(record, columns=columns)
     history["active_set_iterations"] = history["active_set_iterations"].astype(int)
-    for k in range(arm_dofs.size):
-        history[support_column(k)] = arms[:, k]
     return RunResult(history=history, wall_time_s=wall, simulated_time_s=n_steps * h, steps=n_steps,
                      banded_solves=catenary.n_solves,
                      local_solves=catenary.n_local_solves, support_positions_m=lay.x[lay.support_nodes],

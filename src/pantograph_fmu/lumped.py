@@ -23,6 +23,8 @@ import numpy as np
 
 from modelkit.integrators import GeneralizedAlpha
 
+from . import lumped_kernel as kernel
+
 
 @dataclass(frozen=True)
 class LumpedPantograph:
@@ -112,8 +114,8 @@ class PantographDynamics:
     """Steps the lumped pantograph with a generalized-α scheme; the contact force enters implicitly.
 
     The step of a linear system is affine in its state and forces, so it is
-    tabulated once from :class:`GeneralizedAlpha` (``_reference_step``) and
-    applied as one matrix–vector product per step.
+    tabulated once from :class:`GeneralizedAlpha` (``_reference_step``) into ``table``
+    and applied by one compiled call per step (:mod:`pantograph_fmu.lumped_kernel`).
     """
 
     def __init__(self, model: LumpedPantograph, scheme: GeneralizedAlpha):
@@ -121,17 +123,19 @@ class PantographDynamics:
         self.m, self.c, self.k = model.matrices()
         c_m, c_c, c_k = scheme.effective_coefficients()
         self._k_eff_inv = np.linalg.inv(c_m * self.m + c_c * self.c + c_k * self.k)
-        zero = np.zeros(6)
-        self._constant = self._reference_step(zero, 0.0, 0.0)
-        self._transition = np.column_stack([self._reference_step(e, 0.0, 0.0) - self._constant for e in np.eye(6)])
-        self._per_old_force = self._reference_step(zero, 1.0, 0.0) - self._constant
-        self._per_new_force = self._reference_step(zero, 0.0, 1.0) - self._constant
-        # responses to unit external loads on the head and on the frame, at the step start and end
-        units = np.eye(2)
-        self._per_old_external = np.column_stack([self._reference_step(zero, 0.0, 0.0, old_extra=e) - self._constant
-                                                  for e in units])
-        self._per_new_external = np.column_stack([self._reference_step(zero, 0.0, 0.0, new_extra=e) - self._constant
-                                                  for e in units])
+        zero, units = np.zeros(kernel.STATE), np.eye(kernel.EXTERNAL)
+        constant = self._reference_step(zero, 0.0, 0.0)
+
+        def response(*args, **extra):
+            return self._reference_step(*args, **extra) - constant
+
+        # responses to a unit state entry, unit contact forces at the step start and end, and unit
+        # external loads on the head and on the frame at the step start and end (lumped_kernel's columns)
+        self.table = np.column_stack([*(response(e, 0.0, 0.0) for e in np.eye(kernel.STATE)),
+                                      response(zero, 1.0, 0.0), constant, response(zero, 0.0, 1.0),
+                                      *(response(zero, 0.0, 0.0, old_extra=e) for e in units),
+                                      *(response(zero, 0.0, 0.0, new_extra=e) for e in units)])
+        self.head_compliance = float(-self.table[0, kernel.NEW_FORCE])  # [m/N]
 
     def _reference_step(self, state: np.ndarray, old_force: float, new_force: float,
                         old_extra: np.ndarray | float = 0.0, new_extra: np.ndarray | float = 0.0) -> np.ndarray:
@@ -150,23 +154,30 @@ class PantographDynamics:
     def free_step(self, state: PantographState, external: np.ndarray | None = None) -> np.ndarray:
         """The state at the step end (positions, velocities, accelerations) without the new contact
         force; ``external``: the external load at the step end (None: none)."""
-        free = self._transition @ state.vector() + self._per_old_force * state.contact_force + self._constant
-        if state.external is not None:
-            free += self._per_old_external @ state.external
-        if external is not None:
-            free += self._per_new_external @ external
+        free = np.empty(kernel.STATE)
+        kernel.free_step(self.table, state.vector(), state.contact_force, _external(state.external),
+                         _external(external), free)
         return free
 
     def predict_head(self, state: PantographState) -> tuple[float, float, np.ndarray]:
         """Head position at the step end without contact force, its compliance [m/N], and the free step."""
         free = self.free_step(state)
-        return float(free[0]), float(-self._per_new_force[0]), free
+        return float(free[0]), self.head_compliance, free
 
     def finish(self, free: np.ndarray, contact_force: float, external: np.ndarray | None = None) -> PantographState:
-        new = free + self._per_new_force * contact_force
+        new = np.empty(kernel.STATE)
+        kernel.finish(self.table, free, contact_force, new)
         return PantographState(new[:2], new[2:4], new[4:], contact_force, new, external)
 
     def step(self, state: PantographState, contact_force: float,
              external: np.ndarray | None = None) -> PantographState:
         """One step with the contact force (and the external load, if any) at its end given."""
-        return self.finish(self.free_step(state, external), contact_force, external)
+        new = np.empty(kernel.STATE)
+        kernel.step(self.table, state.vector(), state.contact_force, contact_force, _external(state.external),
+                    _external(external), new)
+        return PantographState(new[:2], new[2:4], new[4:], contact_force, new, external)
+
+
+def _external(load: np.ndarray | None) -> np.ndarray:
+    """An external load as the kernels take it (``lumped_kernel.NO_EXTERNAL`` for none)."""
+    return kernel.NO_EXTERNAL if load is None else load
