@@ -16,6 +16,7 @@ Pantograph FMU's slave only maps FMI variables onto this class.
 """
 from __future__ import annotations
 
+import operator
 from typing import NamedTuple
 
 import numpy as np
@@ -28,6 +29,7 @@ from .lumped import LumpedPantograph, PantographDynamics, PantographState
 STEPPERS_KEPT = 4
 # The external load's inputs, in the order of LumpedPantograph.external_load.
 EXTERNAL_INPUTS = ("head_force_N", "frame_force_N", "base_height_m", "base_velocity_m_per_s")
+_external_values = operator.itemgetter(*EXTERNAL_INPUTS)  # (a third of a generator's time, at every step)
 
 
 class RunningPantograph(NamedTuple):
@@ -52,7 +54,7 @@ class PantographModel:
 
     def _external(self, inputs):
         """The external load of the inputs (None when they are all zero, the EN 50318 case)."""
-        if not any(inputs[name] for name in EXTERNAL_INPUTS):
+        if not any(_external_values(inputs)):
             return None
         return self.pantograph.external_load(*(finite_input(inputs, name) for name in EXTERNAL_INPUTS))
 
@@ -78,9 +80,10 @@ class PantographModel:
         return RunningPantograph(motion, t + h, state.start_time_s)
 
     def outputs(self, state: RunningPantograph) -> dict:
-        m = state.motion
-        return {"head_height_m": float(m.position[0]), "head_velocity_m_per_s": float(m.velocity[0]),
-                "frame_height_m": float(m.position[1]), "frame_velocity_m_per_s": float(m.velocity[1]),
+        head_height, frame_height = state.motion.position.tolist()
+        head_velocity, frame_velocity = state.motion.velocity.tolist()
+        return {"head_height_m": head_height, "head_velocity_m_per_s": head_velocity,
+                "frame_height_m": frame_height, "frame_velocity_m_per_s": frame_velocity,
                 "pantograph_position_m": float(self.start_position_m
                                                + self.speed_m_per_s * (state.time_s - state.start_time_s)),
                 "speed_m_per_s": float(self.speed_m_per_s)}
