@@ -167,7 +167,7 @@ class PantographDynamics:
     def finish(self, free: np.ndarray, contact_force: float, external: np.ndarray | None = None) -> PantographState:
         new = np.empty(kernel.STATE)
         kernel.finish(self.table, free, contact_force, new)
-        return PantographState(new[:2], new[2:4], new[4:], contact_force, new, external)
+        return _unpacked(new, contact_force, external)
 
     def step(self, state: PantographState, contact_force: float,
              external: np.ndarray | None = None) -> PantographState:
@@ -175,7 +175,12 @@ class PantographDynamics:
         new = np.empty(kernel.STATE)
         kernel.step(self.table, state.vector(), state.contact_force, contact_force, _external(state.external),
                     _external(external), new)
-        return PantographState(new[:2], new[2:4], new[4:], contact_force, new, external)
+        return _unpacked(new, contact_force, external)
+
+
+def _unpacked(new: np.ndarray, contact_force: float, external: np.ndarray | None) -> PantographState:
+    """The state whose position, velocity and acceleration are views of the kernels' ``new``."""
+    return PantographState(new[:2], new[2:4], new[4:], contact_force, new, external)
 
 
 def _external(load: np.ndarray | None) -> np.ndarray:

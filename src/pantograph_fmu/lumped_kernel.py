@@ -10,10 +10,12 @@ whose head position and the head's compliance -p₁[0] the catenary's contact so
 this was a 6 x 6 matrix-vector product and a few small arrays, about a microsecond each; compiled,
 it is a call. The table holds T, p₀, c, p₁, E₀ and E₁ side by side (``TABLE_COLUMNS``).
 
-The sums run in the order OpenBLAS's ``dgemv`` kernel for this processor (SkylakeX, the one numpy's
-``T @ s`` called here) sums them, its fused multiply-add included, so the numbers are those of the
-numpy product bit for bit on this machine (``tests/test_pantograph_kernel.py`` compares them to
-round-off, as on another processor numpy's own order may differ in the last bit).
+The sums run in the order in which OpenBLAS's ``dgemv`` kernel for this project's machine (SkylakeX,
+what numpy's ``T @ s`` called there) sums them, its fused multiply-add included, so the numbers are
+those of the numpy code before this module, bit for bit, on that machine (checked there: 15 000 random
+steps of the three integrators with loads on and off, and whole standalone runs at 250 and 300 km/h).
+``tests/test_pantograph_kernel.py`` compares them to round-off only: on another processor numpy's own
+order may differ in the last bit.
 
 >>> import numpy as np
 >>> table = np.zeros((STATE, TABLE_COLUMNS)); table[:, TRANSITION:TRANSITION + STATE] = np.eye(STATE)
