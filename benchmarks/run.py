@@ -5,8 +5,10 @@ Sections:
 1. Standalone EN 50318 run at 250 km/h with the full default model (10 spans,
    1 ms step), repeated 3 times after a short warm-up run that loads the numba
    caches: median wall time of the time loop, real-time factor (wall /
-   simulated), cost per step and of it the pantograph's step and the recording
-   (one compiled call), whole and local solves per step. Hard target: real-time
+   simulated), cost per step, whole and local solves per step; in 3 more runs
+   with the catenary's steps timed, the catenary's step and the rest of the run's
+   step (the pantograph's step, the recording, the loop), and the one compiled
+   call of the pantograph's step and the recording alone. Hard target: real-time
    factor <= 0.5; aim: 0.1 (issue 14; reported, not enforced).
 2. Solver floor and the split of the catenary step: one ``BlockTridiagonal.solve``
    of the same catenary, how far the time step is from it, (loop wall time) /
@@ -184,13 +186,45 @@ def pantograph_and_recording_call(run):
                                                            static_arms)
 
 
+def catenary_share_of_runs():
+    """``REPEATS`` more runs with every ``CatenaryDynamics.step`` timed: the catenary's step in the
+    run (its new contact elements included, which the step at a frozen position of 2b never meets)
+    and the rest of the run's step, medians per step. Both parts come from the same runs, so a burst
+    of load on the shared machine moves their ratio little. The timer's own cost falls on the rest."""
+    from catenary_fmu.dynamics import CatenaryDynamics
+    untimed, inside = CatenaryDynamics.step, [0.0]
+
+    def timed(self, *args):
+        start = time.perf_counter()
+        result = untimed(self, *args)
+        inside[0] += time.perf_counter() - start
+        return result
+
+    catenary_s, rest_s, ratios = [], [], []
+    CatenaryDynamics.step = timed
+    try:
+        for _ in range(REPEATS):
+            inside[0] = 0.0
+            run = simulate(catenary_defaults(), pantograph_parameters())
+            catenary_s.append(inside[0] / run.steps)
+            rest_s.append((run.wall_time_s - inside[0]) / run.steps)
+            ratios.append(run.wall_time_s / inside[0])
+    finally:
+        CatenaryDynamics.step = untimed
+    return statistics.median(catenary_s), statistics.median(rest_s), statistics.median(ratios)
+
+
 def measure_standalone():
     runs = [simulate(catenary_defaults(), pantograph_parameters()) for _ in range(REPEATS)]
     walls = [r.wall_time_s for r in runs]
     first = runs[0]
     wall = statistics.median(walls)
+    catenary_s, rest_s, step_over_catenary = catenary_share_of_runs()
     return {
         "pantograph_and_recording_s": median_seconds_per_call(pantograph_and_recording_call(first)),
+        "catenary_in_run_s": catenary_s,
+        "rest_in_run_s": rest_s,
+        "step_over_catenary_in_run": step_over_catenary,
         "wall_s": wall,
         "walls_s": walls,
         "simulated_s": first.simulated_time_s,
@@ -212,8 +246,13 @@ def print_standalone(run):
         ("real-time factor", f"{rtf:8.3f}     target <= {RTF_TARGET}: {'PASS' if rtf <= RTF_TARGET else 'FAIL'}, "
                              f"aim {RTF_AIM}: {'reached' if rtf <= RTF_AIM else 'not reached'}"),
         ("cost per step", f"{run['us_per_step']:8.1f} us"),
-        ("of which pantograph and recording", f"{run['pantograph_and_recording_s'] * 1e6:8.1f} us   (one compiled call, "
-                                              f"lumped_kernel.finish_record_and_predict; the catenary's step: 2b)"),
+        ("in the run: catenary step", f"{run['catenary_in_run_s'] * 1e6:8.1f} us   ({REPEATS} more runs, each "
+                                      f"CatenaryDynamics.step timed; its split at a frozen position: 2b)"),
+        ("in the run: the rest", f"{run['rest_in_run_s'] * 1e6:8.1f} us   (pantograph, recording, the loop, "
+                                 f"the timer; the run's step / its catenary step "
+                                 f"{run['step_over_catenary_in_run']:.3f})"),
+        ("pantograph and recording", f"{run['pantograph_and_recording_s'] * 1e6:8.1f} us   (one compiled call, "
+                                     f"lumped_kernel.finish_record_and_predict, alone)"),
         ("banded solves per step", f"{run['solves_per_step']:8.3f}"),
         ("local solves per step", f"{run['local_solves_per_step']:8.3f}   (contact-wire columns of a new "
                                   f"element: a few dozen blocks each, see 2b)"),
