@@ -42,6 +42,8 @@ PAD = DOFS_PER_NODE  # a product's operand holds a position of zeros before the 
 class Chains(NamedTuple):
     """A matrix as :func:`by_chains` stores it."""
     pairs: np.ndarray         # (4, PAD + n): row j's entries in its pair's columns at positions i and i+1
+    previous: np.ndarray      # (2, n): row j's entries in its pair's columns at position i−1 (pairs' rows
+                              # 2 and 3 of the row before, laid out by row j: zero at the first position)
     point_start: np.ndarray   # (n_positions + 1,): position i's point entries are [point_start[i], point_start[i+1])
     point_rows: np.ndarray    # point entries by row, then column
     point_cols: np.ndarray
@@ -78,7 +80,18 @@ def by_chains(matrix: sp.spmatrix) -> Chains:
     order = np.lexsort((cols[point], rows[point]))
     point_rows, point_cols, point_values = rows[point][order], cols[point][order], values[point][order]
     point_start = np.searchsorted(point_rows // DOFS_PER_NODE, np.arange(n // DOFS_PER_NODE + 1)).astype(np.int64)
-    return Chains(pairs, point_start, point_rows, point_cols, point_values)
+    return Chains(pairs, previous_position(pairs), point_start, point_rows, point_cols, point_values)
+
+
+def previous_position(pairs: np.ndarray) -> np.ndarray:
+    """Row j's entries in its pair's columns at the position before, (2, n), from ``pairs``: by
+    symmetry those of the previous position's row of the same pair, A[j, 8(i−1) + 2p + s] =
+    pairs[2 + (j & 1), PAD + 8(i−1) + 2p + s], each row's two beside it so that a product reads
+    one index of every stream for a row."""
+    n = pairs.shape[1] - PAD
+    rows = np.arange(n)
+    first = PAD + (rows & ~1) - DOFS_PER_NODE  # the previous position's first column of row j's pair
+    return np.ascontiguousarray(np.stack([pairs[2 + (rows & 1), first], pairs[2 + (rows & 1), first + 1]]))
 
 
 @njit(cache=True, inline="always")
@@ -100,43 +113,65 @@ def clear_ends(work):  # pragma: no cover - compiled
 
 
 @njit(cache=True, boundscheck=False)
+def _add_plain_rows(out, previous, pairs, work, start, stop):  # pragma: no cover - compiled
+    """out[j] += A[j] u for the rows ``start`` ≤ j < ``stop``, of positions without point entries.
+
+    Row j's terms are at index j of each stream: the previous position's coefficients
+    (``previous``) with the operand stored at j, its own at PAD + j with the operand at PAD + j,
+    the next position's at PAD + j with the operand at j + 2 PAD. Each stream is sliced from the
+    run's start so that the loop's index counts from zero: numba then needs no test for a
+    negative index, and the loop vectorises (rows side by side, each row's sum in the same order).
+    """
+    rows = out[start:stop]
+    previous_low, previous_high = previous[0, start:stop], previous[1, start:stop]
+    own_low, own_high = pairs[0, start + PAD:stop + PAD], pairs[1, start + PAD:stop + PAD]
+    next_low, next_high = pairs[2, start + PAD:stop + PAD], pairs[3, start + PAD:stop + PAD]
+    before_low, before_high = work[0, start:stop], work[1, start:stop]
+    own_u_low, own_u_high = work[0, start + PAD:stop + PAD], work[1, start + PAD:stop + PAD]
+    after_low, after_high = work[0, start + 2 * PAD:stop + 2 * PAD], work[1, start + 2 * PAD:stop + 2 * PAD]
+    for j in range(stop - start):
+        rows[j] = (rows[j] + previous_low[j] * before_low[j] + previous_high[j] * before_high[j]
+                   + own_low[j] * own_u_low[j] + own_high[j] * own_u_high[j]
+                   + next_low[j] * after_low[j] + next_high[j] * after_high[j])
+
+
+@njit(cache=True, boundscheck=False)
 def accumulate(out, matrix, work):  # pragma: no cover - compiled
     """out += A u for A = ``matrix`` (:class:`Chains`), each row's terms in ascending column order,
     the operand u spread in ``work`` (:func:`spread_pair`). The rows of arrays are taken once,
-    outside the loop: inside it, each would cost two atomic reference counts."""
-    pairs, point_start, point_rows, point_cols, point_values = matrix
+    outside the loop: inside it, each would cost two atomic reference counts.
+
+    The rows of a run of positions without point entries are one vectorised loop
+    (:func:`_add_plain_rows`); a position with point entries goes row by row, merging them in
+    column order.
+    """
+    pairs, previous, point_start, point_rows, point_cols, point_values = matrix
     own_low, own_high, next_low, next_high, e0, e1 = pairs[0], pairs[1], pairs[2], pairs[3], work[0], work[1]
-    for i in range(out.size // DOFS_PER_NODE):
-        base = DOFS_PER_NODE * i
-        if point_start[i] == point_start[i + 1]:
-            for j in range(base, base + DOFS_PER_NODE, 2):
-                # the pair's rows j (its displacement: the previous position's coefficients in
-                # next_low) and j + 1 (its slope: in next_high); stored index PAD + row.
-                out[j] = (out[j] + next_low[j] * e0[j] + next_low[j + 1] * e1[j]
-                          + own_low[j + PAD] * e0[j + PAD] + own_high[j + PAD] * e1[j + PAD]
-                          + next_low[j + PAD] * e0[j + 2 * PAD] + next_high[j + PAD] * e1[j + 2 * PAD])
-                k = j + 1
-                out[k] = (out[k] + next_high[j] * e0[k] + next_high[j + 1] * e1[k]
-                          + own_low[k + PAD] * e0[k + PAD] + own_high[k + PAD] * e1[k + PAD]
-                          + next_low[k + PAD] * e0[k + 2 * PAD] + next_high[k + PAD] * e1[k + 2 * PAD])
-            continue
-        k = point_start[i]
-        for j in range(base, base + DOFS_PER_NODE):
+    previous_low, previous_high = previous[0], previous[1]
+    n_positions = out.size // DOFS_PER_NODE
+    i = 0
+    while i < n_positions:
+        end = i
+        while end < n_positions and point_start[end] == point_start[end + 1]:
+            end += 1
+        _add_plain_rows(out, previous, pairs, work, DOFS_PER_NODE * i, DOFS_PER_NODE * end)
+        if end == n_positions:
+            break
+        k = point_start[end]
+        for j in range(DOFS_PER_NODE * end, DOFS_PER_NODE * (end + 1)):
             first_column = j & ~1  # the first column of row j's pair
-            # (scalars chosen, not arrays: choosing between two arrays in a loop costs tens of ns)
-            low = next_high[first_column] if j & 1 else next_low[first_column]
-            high = next_high[first_column + 1] if j & 1 else next_low[first_column + 1]
-            acc = out[j] + low * e0[j] + high * e1[j]
-            while k < point_start[i + 1] and point_rows[k] == j and point_cols[k] < first_column:
+            acc = out[j] + previous_low[j] * e0[j] + previous_high[j] * e1[j]
+            while k < point_start[end + 1] and point_rows[k] == j and point_cols[k] < first_column:
                 c = point_cols[k]
                 acc = acc + point_values[k] * (e1[PAD + c - 1] if c & 1 else e0[PAD + c])
                 k += 1
             acc = acc + own_low[j + PAD] * e0[j + PAD] + own_high[j + PAD] * e1[j + PAD]
-            while k < point_start[i + 1] and point_rows[k] == j:
+            while k < point_start[end + 1] and point_rows[k] == j:
                 c = point_cols[k]
                 acc = acc + point_values[k] * (e1[PAD + c - 1] if c & 1 else e0[PAD + c])
                 k += 1
             out[j] = acc + next_low[j + PAD] * e0[j + 2 * PAD] + next_high[j + PAD] * e1[j + 2 * PAD]
+        i = end + 1
 
 
 @njit(cache=True, boundscheck=False)

@@ -47,22 +47,31 @@ def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, work
     work_m, work_k = work[0:2], work[2:4]
     clear_ends(work_m)
     clear_ends(work_k)
-    # The operands first into the second row of each work space (a plain loop, which vectorises:
-    # the test for u_K outside it), then spread in place.
-    u_m, u_k = work_m[1], work_k[1]
+    # Each pair's operands straight into the spread form (spread_pair), into streams sliced from
+    # the first unknown so that the loops' indices count from zero: numba then tests no index
+    # for a negative value, and the loops vectorise. The test for u_K is outside them.
+    n = d.size
+    m_low, m_high = work_m[0, PAD:PAD + n], work_m[1, PAD:PAD + n]
+    k_low, k_high = work_k[0, PAD:PAD + n], work_k[1, PAD:PAD + n]
     if with_stiffness:
-        for i in range(d.size):
-            u_m[PAD + i], u_k[PAD + i] = _operands(d[i], v[i], a[i], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k,
-                                                   a_r, b_r, damped)
+        for p in range(n // 2):
+            q = 2 * p
+            um0, uk0 = _operands(d[q], v[q], a[q], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r, damped)
+            um1, uk1 = _operands(d[q + 1], v[q + 1], a[q + 1], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k,
+                                 a_r, b_r, damped)
+            m_low[q] = m_low[q + 1] = um0
+            m_high[q] = m_high[q + 1] = um1
+            k_low[q] = k_low[q + 1] = uk0
+            k_high[q] = k_high[q + 1] = uk1
     else:
-        for i in range(d.size):
-            u_m[PAD + i] = _operands(d[i], v[i], a[i], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r,
-                                     damped)[0]
-    for q in range(0, d.size, 2):
-        spread_pair(work_m, q, u_m[PAD + q], u_m[PAD + q + 1])
-        if with_stiffness:
-            spread_pair(work_k, q, u_k[PAD + q], u_k[PAD + q + 1])
-    for i in range(d.size):
+        for p in range(n // 2):
+            q = 2 * p
+            um0 = _operands(d[q], v[q], a[q], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r, damped)[0]
+            um1 = _operands(d[q + 1], v[q + 1], a[q + 1], h, beta, gamma, alpha_m, alpha_f, c_m, c_c, c_k, a_r, b_r,
+                            damped)[0]
+            m_low[q] = m_low[q + 1] = um0
+            m_high[q] = m_high[q + 1] = um1
+    for i in range(n):
         rhs[i] = c_k * load_new[i] + alpha_f * load_old[i]
     accumulate(rhs, mass, work_m)
     if with_stiffness:
@@ -296,8 +305,8 @@ def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force,
 
 @njit(cache=True, boundscheck=False)
 def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
-         coefficients, load, mass_pairs, mass_start, mass_rows, mass_cols, mass_values, stiffness_pairs,
-         stiffness_start, stiffness_rows, stiffness_cols, stiffness_values, node_x, lower, diag_inv, upper,
+         coefficients, load, mass_pairs, mass_previous, mass_start, mass_rows, mass_cols, mass_values, stiffness_pairs,
+         stiffness_previous, stiffness_start, stiffness_rows, stiffness_cols, stiffness_values, node_x, lower, diag_inv, upper,
          lower_cross, diag_inv_cross, upper_cross, cross,
          top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
          dropper_windows, element_dofs, first_columns, second_columns, element_window, element_dropper_coupling,
@@ -326,8 +335,10 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
             _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force, contact_x, shape,
                         start_load)
             load_old = start_load
-        predict_rhs(d, v, a, load, load_old, coefficients, (mass_pairs, mass_start, mass_rows, mass_cols, mass_values),
-                    (stiffness_pairs, stiffness_start, stiffness_rows, stiffness_cols, stiffness_values), work, rhs)
+        predict_rhs(d, v, a, load, load_old, coefficients,
+                    (mass_pairs, mass_previous, mass_start, mass_rows, mass_cols, mass_values),
+                    (stiffness_pairs, stiffness_previous, stiffness_start, stiffness_rows, stiffness_cols,
+                     stiffness_values), work, rhs)
         forward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, rhs)
     backward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, d1)
 
