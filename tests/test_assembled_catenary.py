@@ -350,6 +350,43 @@ def test_chain_storage_products_equal_scipys(full):
         by_chains(lopsided.tocsr())
 
 
+def test_chain_products_add_each_rows_terms_in_column_order_around_point_entries():
+    """out += A u in chain storage is, to the last bit, each row's terms added to out in ascending
+    column order (scipy's CSR product of a matrix with sorted indices), where point entries sit at
+    the first position, the last and two neighbouring ones (the vectorised runs between them
+    empty, one position long, and whole)."""
+    import scipy.sparse as sp
+    from catenary_fmu.chains import accumulate, by_chains, clear_ends, spread_pair
+    rng = np.random.default_rng(11)
+    positions = 9
+    n = 8 * positions
+    pair = rng.uniform(0.5, 1.5, size=(2, 2))
+    coupling = rng.uniform(0.1, 0.3, positions - 1)
+    chain = sp.diags([coupling, rng.uniform(4, 5, positions), coupling], [-1, 0, 1])
+    matrix = sp.kron(chain, sp.kron(sp.eye(4), pair + pair.T)).tolil()
+    for position in (0, 3, 4, positions - 1):
+        first = 8 * position
+        for row, col in ((first, first + 2), (first + 1, first + 6), (first + 5, first + 3)):
+            matrix[row, col] = matrix[col, row] = rng.uniform(-1, 1)
+    matrix = sp.csr_matrix(matrix)
+    matrix.sort_indices()
+    # (magnitudes over twelve decades: any other order of a row's sum rounds differently)
+    u = rng.standard_normal(n) * 10.0 ** rng.uniform(-6, 6, n)
+    chains, start = by_chains(matrix), rng.standard_normal(n)
+    work = np.empty((2, n + 16))
+    clear_ends(work)
+    for q in range(0, n, 2):
+        spread_pair(work, q, u[q], u[q + 1])
+    out = start.copy()
+    accumulate(out, chains, work)
+    expected = start.copy()
+    for j in range(n):
+        for k in range(matrix.indptr[j], matrix.indptr[j + 1]):
+            expected[j] = expected[j] + matrix.data[k] * u[matrix.indices[k]]
+    assert np.array_equal(out, expected)
+    assert not np.array_equal(out, start + (matrix @ u))  # (the order matters: out first, then the terms)
+
+
 def test_forward_then_backward_sweep_is_the_solve(full):
     """The step's split solve (forward sweep in place over the right-hand side, kept for a step
     repeated at frozen time; backward sweep into the displacement) gives the solve's numbers."""
