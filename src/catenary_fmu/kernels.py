@@ -49,7 +49,8 @@ def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, work
     clear_ends(work_k)
     # Each pair's operands straight into the spread form (spread_pair), into streams sliced from
     # the first unknown so that the loops' indices count from zero: numba then tests no index
-    # for a negative value, and the loops vectorise. The test for u_K is outside them.
+    # for a negative value, and the loops vectorise; the loads' part of r on the same pass. The
+    # test for u_K is outside them.
     n = d.size
     m_low, m_high = work_m[0, PAD:PAD + n], work_m[1, PAD:PAD + n]
     k_low, k_high = work_k[0, PAD:PAD + n], work_k[1, PAD:PAD + n]
@@ -63,6 +64,8 @@ def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, work
             m_high[q] = m_high[q + 1] = um1
             k_low[q] = k_low[q + 1] = uk0
             k_high[q] = k_high[q + 1] = uk1
+            rhs[q] = c_k * load_new[q] + alpha_f * load_old[q]
+            rhs[q + 1] = c_k * load_new[q + 1] + alpha_f * load_old[q + 1]
     else:
         for p in range(n // 2):
             q = 2 * p
@@ -71,8 +74,8 @@ def predict_rhs(d, v, a, load_new, load_old, coefficients, mass, stiffness, work
                             damped)[0]
             m_low[q] = m_low[q + 1] = um0
             m_high[q] = m_high[q + 1] = um1
-    for i in range(n):
-        rhs[i] = c_k * load_new[i] + alpha_f * load_old[i]
+            rhs[q] = c_k * load_new[q] + alpha_f * load_old[q]
+            rhs[q + 1] = c_k * load_new[q + 1] + alpha_f * load_old[q + 1]
     accumulate(rhs, mass, work_m)
     if with_stiffness:
         accumulate(rhs, stiffness, work_k)
