@@ -135,3 +135,21 @@ def test_a_step_satisfies_the_time_discrete_equations_with_the_forces_at_both_en
         assert np.allclose(new.velocity, v1, rtol=1e-12, atol=1e-12)
         assert np.allclose(new.acceleration, a1, rtol=1e-9, atol=1e-9 * np.abs(a1).max())
         state = new
+
+
+def test_the_steps_velocity_and_acceleration_are_the_correction_of_its_displacement_to_the_last_bit(
+        small_catenary_params):
+    """The step corrects each block in its backward sweep and again where the contact's and the
+    slack droppers' responses change d₁ afterwards: the same numbers as the correction of the
+    final d₁ in one pass (kernels.correct), in steps with slack droppers and contact."""
+    from catenary_fmu import kernels
+    cat, state, _ = pushed_up(small_catenary_params, 0.25, steps=40)
+    s = cat.scheme
+    for x in (150.0, 150.05, 150.1, 150.15):
+        new, contact = cat.step(state, x, cat.wire_height(cat.shape.displacement, x) + 0.25)
+        assert new.slack.size >= 1 and contact.force_N > 0
+        v1, a1 = np.empty_like(new.velocity), np.empty_like(new.acceleration)
+        kernels.correct(new.displacement, state.displacement, state.velocity, state.acceleration, s.beta, s.gamma,
+                        s.h, v1, a1)
+        assert np.array_equal(new.velocity, v1) and np.array_equal(new.acceleration, a1)
+        state = new

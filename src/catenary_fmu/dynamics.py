@@ -33,8 +33,9 @@ from modelkit.integrators import GeneralizedAlpha
 from modelkit.model import StepMayShrink
 from . import kernels
 from .blocksolve import BLOCK, solve_local_into
-from .chains import PAD, by_chains
+from .chains import PAD, Chains, by_chains
 from .kernels import hermite
+from .packing import Packed
 from .geometry import CONTACT_V, CONTACT_VSLOPE, CONTACT_W, CONTACT_WSLOPE
 from .statics import StaticShape, factorize
 from .structure import Structure
@@ -103,7 +104,6 @@ class CatenaryDynamics:
         self.structure, self.shape, self.scheme = structure, shape, scheme
         self.contact_stiffness = contact_stiffness
         self.max_active_set_iterations = int(max_active_set_iterations)
-        self.load = shape.constant_load(structure)
         damping = structure.damping()
         c_m, c_c, c_k = scheme.effective_coefficients()
         k_eff = c_m * structure.mass + c_k * structure.stiffness
@@ -111,40 +111,65 @@ class CatenaryDynamics:
             k_eff = k_eff + c_c * damping
         self.factor = factorize(k_eff)
         self.force_weight = c_k
-        self._coefficients = np.array([scheme.h, scheme.beta, scheme.gamma, scheme.alpha_m, scheme.alpha_f,
-                                       c_m, c_c, c_k, *structure.rayleigh])
         n, nd = structure.n_dofs, structure.dropper_top.size
-        self._matrices = tuple(by_chains(m) for m in (structure.mass, structure.stiffness))
         top, bottom = structure.dropper_top, structure.dropper_bottom
+        mass, stiffness = (by_chains(m) for m in (structure.mass, structure.stiffness))
+        lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross = self.factor.factors
+        # What kernels.step takes, constants and work space, in two packed buffers (its arguments
+        # would cost more than a tenth of the step one by one: catenary_fmu.packing). The
+        # attributes below are views into them; the factors are a copy of self.factor's.
+        F, I = kernels.Floats, kernels.Integers
+        self._floats = Packed(np.float64, {
+            F.COEFFICIENTS: np.array([scheme.h, scheme.beta, scheme.gamma, scheme.alpha_m, scheme.alpha_f,
+                                      c_m, c_c, c_k, *structure.rayleigh]),
+            F.STIFFNESSES: np.array([structure.dropper_stiffness, contact_stiffness]),
+            F.LOAD: shape.constant_load(structure),
+            F.MASS_PAIRS: mass.pairs, F.MASS_PREVIOUS: mass.previous, F.MASS_VALUES: mass.point_values,
+            F.STIFFNESS_PAIRS: stiffness.pairs, F.STIFFNESS_PREVIOUS: stiffness.previous,
+            F.STIFFNESS_VALUES: stiffness.point_values, F.NODE_X: structure.layout.x,
+            F.LOWER: lower, F.DIAG_INV: diag_inv, F.UPPER: upper, F.LOWER_CROSS: lower_cross,
+            F.DIAG_INV_CROSS: diag_inv_cross, F.UPPER_CROSS: upper_cross, F.PRELOAD: shape.dropper_preload,
+            F.DROPPER_COLUMNS: (nd, n), F.DROPPER_COUPLING: (nd, nd), F.OPERANDS: (4, n + 2 * PAD), F.RHS: (n,),
+            F.START_LOAD: (n,), F.SCRATCH: (2, nd), F.CORRECTION: (nd,), F.SHAPE: (4,), F.RESULT: (6,),
+            F.NODE_COLUMNS: (NODES_KEPT, 2, n), F.ELEMENT_GEOMETRY: (8,), F.ELEMENT_DROPPER_COUPLING: (4, nd),
+            F.ELEMENT_SELF_BLOCK: (4, 4)})
+        self._integers = Packed(np.int64, {
+            I.SETTINGS: np.array([structure.droppers_linear, self.max_active_set_iterations]),
+            I.MASS_START: mass.point_start, I.MASS_ROWS: mass.point_rows, I.MASS_COLS: mass.point_cols,
+            I.STIFFNESS_START: stiffness.point_start, I.STIFFNESS_ROWS: stiffness.point_rows,
+            I.STIFFNESS_COLS: stiffness.point_cols, I.CROSS: cross, I.TOP: top, I.BOTTOM: bottom,
+            I.DROPPER_WINDOWS: (nd, 2), I.SLACK: (nd,), I.NEW_SLACK: (nd,), I.ELEMENT_DOFS: (8,),
+            I.ELEMENT_WINDOW: (2,), I.ELEMENT_SLOTS: (2,)})
+        floats, integers = self._floats.views, self._integers.views
+        self.load = floats[F.LOAD]
+        self._coefficients = floats[F.COEFFICIENTS]
+        self._matrices = (Chains(floats[F.MASS_PAIRS], floats[F.MASS_PREVIOUS], integers[I.MASS_START],
+                                 integers[I.MASS_ROWS], integers[I.MASS_COLS], floats[F.MASS_VALUES]),
+                          Chains(floats[F.STIFFNESS_PAIRS], floats[F.STIFFNESS_PREVIOUS], integers[I.STIFFNESS_START],
+                                 integers[I.STIFFNESS_ROWS], integers[I.STIFFNESS_COLS], floats[F.STIFFNESS_VALUES]))
         self.n_solves = 0  # whole solves (one a step)
         self.n_local_solves = 0  # local ones (solve_local_into): dropper and contact columns
         self.n_predictions = 0
         self._unit = np.zeros(n)  # a load for local solves, zero between them
-        self._dropper_columns, self._dropper_windows = np.zeros((nd, n)), np.empty((nd, 2), np.int64)
+        self._dropper_columns, self._dropper_windows = floats[F.DROPPER_COLUMNS], integers[I.DROPPER_WINDOWS]
         for j in range(nd):
             self._local_solve((top[j], bottom[j]), (-1.0, 1.0), self._dropper_columns[j], self._dropper_windows[j])
-        self._dropper_coupling = self._dropper_columns[:, bottom] - self._dropper_columns[:, top]
-        # What kernels.step takes that stays the same from step to step, in its order.
-        self._constants = (self._coefficients, self.load, *self._matrices[0], *self._matrices[1], structure.layout.x,
-                           *self.factor.factors,
-                           top, bottom, shape.dropper_preload, structure.dropper_stiffness, self._dropper_columns,
-                           self._dropper_coupling, structure.droppers_linear, self._dropper_windows)
-        # Work space of kernels.step: the products' operands, r and in place the forward sweep's y over it
-        # (kept: the last prediction's), the start load, the active set's scratch, slack droppers and
-        # corrections, shape functions, results.
-        self._operands, self._rhs, self._start_load = np.empty((4, n + 2 * PAD)), np.empty(n), np.empty(n)
-        self._scratch, self._new_slack = np.empty((2, nd)), np.empty(nd, np.int64)
-        self._slack, self._correction = np.empty(nd, np.int64), np.empty(nd)
-        self._shape, self._result = np.empty(4), np.empty(6)
-        self._buffers = (self._operands, self._rhs, self._start_load, self._scratch, self._new_slack, self._shape)
+        self._dropper_coupling = floats[F.DROPPER_COUPLING]
+        self._dropper_coupling[:] = self._dropper_columns[:, bottom] - self._dropper_columns[:, top]
+        # Work space of kernels.step (see kernels.Floats and kernels.Integers).
+        self._operands, self._rhs, self._start_load = floats[F.OPERANDS], floats[F.RHS], floats[F.START_LOAD]
+        self._scratch, self._new_slack = floats[F.SCRATCH], integers[I.NEW_SLACK]
+        self._slack, self._correction = integers[I.SLACK], floats[F.CORRECTION]
+        self._shape, self._result = floats[F.SHAPE], floats[F.RESULT]
         # Columns of the last NODES_KEPT contact-wire nodes, by node: a slot of _node_columns each.
-        self._node_columns, self._node_windows = np.zeros((NODES_KEPT, 2, n)), np.zeros((NODES_KEPT, 2), np.int64)
+        self._node_columns, self._node_windows = floats[F.NODE_COLUMNS], np.zeros((NODES_KEPT, 2), np.int64)
         self._slot_of_node: OrderedDict[int, int] = OrderedDict()
+        self._element_slots = integers[I.ELEMENT_SLOTS]
         self._element = _ContactElement(  # none yet: bounds that hold no position
-            bounds=(np.inf, -np.inf), dofs=np.empty(8, np.int64), geometry=np.empty(8),
-            first_columns=self._node_columns[0], second_columns=self._node_columns[1], window=np.empty(2, np.int64),
-            dropper_coupling=np.empty((4, nd)), self_block=np.empty((4, 4)))
-        self._element_args = ()  # the element's arrays as kernels.step takes them
+            bounds=(np.inf, -np.inf), dofs=integers[I.ELEMENT_DOFS], geometry=floats[F.ELEMENT_GEOMETRY],
+            first_columns=self._node_columns[0], second_columns=self._node_columns[1],
+            window=integers[I.ELEMENT_WINDOW], dropper_coupling=floats[F.ELEMENT_DROPPER_COUPLING],
+            self_block=floats[F.ELEMENT_SELF_BLOCK])
         self._last_prediction = None
 
     # -- matrix products -------------------------------------------------------------------
@@ -184,8 +209,7 @@ class CatenaryDynamics:
                               st.dropper_top, st.dropper_bottom, element.dofs, element.geometry, element.window,
                               element.dropper_coupling, element.self_block)
         element.bounds = (float(lay.x[e]), float(lay.x[e + 1]))
-        self._element_args = (element.dofs, element.first_columns, element.second_columns, element.window,
-                              element.dropper_coupling, element.self_block, element.geometry)
+        self._element_slots[:] = first, second
         return element
 
     def _slot(self, node: int) -> int:
@@ -256,9 +280,9 @@ class CatenaryDynamics:
         if predict:  # the buffers are overwritten from here on: a step that raises leaves no state's prediction
             self._last_prediction = None
         ns = kernels.step(state.displacement, state.velocity, state.acceleration, state.contact_force,
-                          state.contact_position, predict, ns, self._slack, self._correction, *self._constants,
-                          *self._element_args, x_contact, head_free, head_compliance, self.contact_stiffness,
-                          self.max_active_set_iterations, *self._buffers, d1, v1, a1, self._result)
+                          state.contact_position, predict, ns, x_contact, head_free, head_compliance,
+                          self._floats.buffer, self._floats.layout, self._integers.buffer, self._integers.layout,
+                          d1, v1, a1)
         self.n_solves += 1
         if predict:
             self.n_predictions += 1

@@ -17,12 +17,15 @@ Matrices come in chain storage (:mod:`catenary_fmu.chains`): four numbers a row 
 """
 from __future__ import annotations
 
+from enum import IntEnum, auto
+
 import numpy as np
 from numba import njit
 
 from .blocksolve import backward_into, forward_into
 from .chains import PAD, accumulate, clear_ends, spread_pair
 from .geometry import CONTACT_V, CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
+from .packing import blocks, cube, matrix, vector
 
 
 @njit(cache=True, boundscheck=False)
@@ -306,31 +309,122 @@ def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force,
         out[i] = out[i] + load[i]
 
 
+class Floats(IntEnum):
+    """The float64 fields of :func:`step`'s packed constants and work space (:class:`packing.Packed`,
+    filled by :class:`catenary_fmu.dynamics.CatenaryDynamics`)."""
+    COEFFICIENTS = 0        # (h, β, γ, α_m, α_f, c_m, c_c, c_k, a_R, b_R), see predict_rhs
+    STIFFNESSES = auto()    # (dropper stiffness k_d, contact stiffness k_c)
+    LOAD = auto()           # the constant load (gravity, tensions)
+    MASS_PAIRS = auto()     # the mass matrix in chain storage: Chains.pairs, .previous, .point_values
+    MASS_PREVIOUS = auto()
+    MASS_VALUES = auto()
+    STIFFNESS_PAIRS = auto()  # the stiffness matrix, the same
+    STIFFNESS_PREVIOUS = auto()
+    STIFFNESS_VALUES = auto()
+    NODE_X = auto()         # the node positions along the track
+    LOWER = auto()          # the factors of K_eff, BlockTridiagonal.factors (but its last, Integers.CROSS)
+    DIAG_INV = auto()
+    UPPER = auto()
+    LOWER_CROSS = auto()
+    DIAG_INV_CROSS = auto()
+    UPPER_CROSS = auto()
+    PRELOAD = auto()        # the droppers' static tensions
+    DROPPER_COLUMNS = auto()  # g_j = K_eff⁻¹ b_j, (n_droppers, n), zero outside Integers.DROPPER_WINDOWS
+    DROPPER_COUPLING = auto()  # b_i · g_j
+    OPERANDS = auto()       # work space: the products' operands (4, n + 2 PAD)
+    RHS = auto()            # r, and in place the forward sweep over it (kept: the last prediction's)
+    START_LOAD = auto()     # the load at the step start (α_f ≠ 0)
+    SCRATCH = auto()        # the active set's (2, n_droppers)
+    CORRECTION = auto()     # the slack droppers' corrections (in and out)
+    SHAPE = auto()          # shape functions at the contact point
+    RESULT = auto()         # (contact force, wire height, head height, iterations or −1, uplift, lateral position)
+    NODE_COLUMNS = auto()   # K_eff⁻¹ e of the last contact-wire nodes' w and w', (slots, 2, n)
+    ELEMENT_GEOMETRY = auto()  # the contact element's, see step
+    ELEMENT_DROPPER_COUPLING = auto()
+    ELEMENT_SELF_BLOCK = auto()
+
+
+class Integers(IntEnum):
+    """The int64 fields of :func:`step`'s packed constants and work space."""
+    SETTINGS = 0            # (droppers linear: 0 or 1, most active-set iterations)
+    MASS_START = auto()     # Chains.point_start, .point_rows, .point_cols of the mass matrix
+    MASS_ROWS = auto()
+    MASS_COLS = auto()
+    STIFFNESS_START = auto()  # and of the stiffness matrix
+    STIFFNESS_ROWS = auto()
+    STIFFNESS_COLS = auto()
+    CROSS = auto()          # the last of BlockTridiagonal.factors
+    TOP = auto()            # the droppers' unknowns on the messenger and the contact wire
+    BOTTOM = auto()
+    DROPPER_WINDOWS = auto()  # (n_droppers, 2)
+    SLACK = auto()          # work space: the slack droppers (in and out), and the active set's
+    NEW_SLACK = auto()
+    ELEMENT_DOFS = auto()   # the contact element's unknowns, see step
+    ELEMENT_WINDOW = auto()
+    ELEMENT_SLOTS = auto()  # its two nodes' slots of Floats.NODE_COLUMNS
+
+
 @njit(cache=True, boundscheck=False)
-def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
-         coefficients, load, mass_pairs, mass_previous, mass_start, mass_rows, mass_cols, mass_values, stiffness_pairs,
-         stiffness_previous, stiffness_start, stiffness_rows, stiffness_cols, stiffness_values, node_x, lower, diag_inv, upper,
-         lower_cross, diag_inv_cross, upper_cross, cross,
-         top, bottom, preload, kd, dropper_columns, dropper_coupling, droppers_linear,
-         dropper_windows, element_dofs, first_columns, second_columns, element_window, element_dropper_coupling,
-         element_self_block, element_geometry,
-         x_contact, head_free, head_compliance, kc, max_iterations,
-         work, rhs, start_load, scratch, new_slack, shape, d1, v1, a1,
-         result):  # pragma: no cover - compiled
+def step(d, v, a, contact_force, contact_x, predict, ns, x_contact, head_free, head_compliance, floats, float_layout,
+         integers, integer_layout, d1, v1, a1):  # pragma: no cover - compiled
     """One whole time step of the catenary (see :meth:`catenary_fmu.dynamics.CatenaryDynamics.step`).
 
-    From the state (d, v, a; ``slack[:ns]`` and ``correction[:ns]`` its slack droppers and their
-    corrections, overwritten with the new ones; its contact force at ``contact_x``): if
-    ``predict``, the right-hand side into ``rhs`` and the solve's forward sweep over it, in place
-    (else that of the state is there already); the solve (its backward sweep) with every dropper
-    linear and no contact into ``d1``; the active set on the reduced system and its response added to ``d1``; ``v1``, ``a1``.
-    ``mass_*`` and ``stiffness_*``: the fields of :class:`catenary_fmu.chains.Chains` (arrays pass
-    to a compiled function faster than a named tuple of them). ``element_dofs`` = the contact
-    wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁') of the element under ``x_contact``, ``element_geometry`` = (x₀, length, stagger₀, stagger₁, static heights at
-    the four w unknowns); ``first_columns``, ``second_columns``, ``element_window`` its columns as
-    :func:`add_response` takes them. Returns the number of slack droppers; ``result`` = (contact
-    force, wire height, head height, iterations or −1 if unsettled, uplift, lateral position).
+    From the state (d, v, a; ``ns`` slack droppers, in ``Integers.SLACK`` with their corrections
+    in ``Floats.CORRECTION``, overwritten with the new ones; its contact force at ``contact_x``):
+    if ``predict``, the right-hand side into ``Floats.RHS`` and the solve's forward sweep over it,
+    in place (else that of the state is there already); the solve (its backward sweep) with
+    every dropper linear and no contact into ``d1``; the active set on the reduced system and its
+    response added to ``d1``; ``v1``, ``a1``. Everything else is in the packed buffers
+    ``floats`` and ``integers`` (fields :class:`Floats`, :class:`Integers`; two arguments for
+    some fifty arrays: see :mod:`catenary_fmu.packing`). The contact element under ``x_contact``:
+    ``Integers.ELEMENT_DOFS`` = the contact wire's (w₀, w₀', w₁, w₁') then (v₀, v₀', v₁, v₁'),
+    ``Floats.ELEMENT_GEOMETRY`` = (x₀, length, stagger₀, stagger₁, static heights at the four w
+    unknowns), its nodes' columns the slots ``Integers.ELEMENT_SLOTS`` of ``Floats.NODE_COLUMNS``
+    and ``Integers.ELEMENT_WINDOW`` their window, as :func:`add_response` takes them. Returns the
+    number of slack droppers; ``Floats.RESULT`` = (contact force, wire height, head height,
+    iterations or −1 if unsettled, uplift, lateral position).
     """
+    coefficients = vector(floats, float_layout, Floats.COEFFICIENTS)
+    stiffnesses = vector(floats, float_layout, Floats.STIFFNESSES)
+    kd, kc = stiffnesses[0], stiffnesses[1]
+    load = vector(floats, float_layout, Floats.LOAD)
+    mass = (matrix(floats, float_layout, Floats.MASS_PAIRS), matrix(floats, float_layout, Floats.MASS_PREVIOUS),
+            vector(integers, integer_layout, Integers.MASS_START), vector(integers, integer_layout, Integers.MASS_ROWS),
+            vector(integers, integer_layout, Integers.MASS_COLS), vector(floats, float_layout, Floats.MASS_VALUES))
+    stiffness = (matrix(floats, float_layout, Floats.STIFFNESS_PAIRS),
+                 matrix(floats, float_layout, Floats.STIFFNESS_PREVIOUS),
+                 vector(integers, integer_layout, Integers.STIFFNESS_START),
+                 vector(integers, integer_layout, Integers.STIFFNESS_ROWS),
+                 vector(integers, integer_layout, Integers.STIFFNESS_COLS),
+                 vector(floats, float_layout, Floats.STIFFNESS_VALUES))
+    node_x = vector(floats, float_layout, Floats.NODE_X)
+    lower, diag_inv = blocks(floats, float_layout, Floats.LOWER), blocks(floats, float_layout, Floats.DIAG_INV)
+    upper, lower_cross = blocks(floats, float_layout, Floats.UPPER), blocks(floats, float_layout, Floats.LOWER_CROSS)
+    diag_inv_cross = blocks(floats, float_layout, Floats.DIAG_INV_CROSS)
+    upper_cross = blocks(floats, float_layout, Floats.UPPER_CROSS)
+    cross = vector(integers, integer_layout, Integers.CROSS)
+    settings = vector(integers, integer_layout, Integers.SETTINGS)
+    droppers_linear, max_iterations = settings[0] != 0, settings[1]
+    top, bottom = vector(integers, integer_layout, Integers.TOP), vector(integers, integer_layout, Integers.BOTTOM)
+    preload = vector(floats, float_layout, Floats.PRELOAD)
+    dropper_columns = matrix(floats, float_layout, Floats.DROPPER_COLUMNS)
+    dropper_coupling = matrix(floats, float_layout, Floats.DROPPER_COUPLING)
+    dropper_windows = matrix(integers, integer_layout, Integers.DROPPER_WINDOWS)
+    work, rhs = matrix(floats, float_layout, Floats.OPERANDS), vector(floats, float_layout, Floats.RHS)
+    start_load, scratch = vector(floats, float_layout, Floats.START_LOAD), matrix(floats, float_layout, Floats.SCRATCH)
+    slack, new_slack = vector(integers, integer_layout, Integers.SLACK), vector(integers, integer_layout,
+                                                                               Integers.NEW_SLACK)
+    correction, shape = vector(floats, float_layout, Floats.CORRECTION), vector(floats, float_layout, Floats.SHAPE)
+    result = vector(floats, float_layout, Floats.RESULT)
+    node_columns, slots = cube(floats, float_layout, Floats.NODE_COLUMNS), vector(integers, integer_layout,
+                                                                                  Integers.ELEMENT_SLOTS)
+    first_columns, second_columns = node_columns[slots[0]], node_columns[slots[1]]
+    element_dofs = vector(integers, integer_layout, Integers.ELEMENT_DOFS)
+    element_window = vector(integers, integer_layout, Integers.ELEMENT_WINDOW)
+    element_geometry = vector(floats, float_layout, Floats.ELEMENT_GEOMETRY)
+    element_dropper_coupling = matrix(floats, float_layout, Floats.ELEMENT_DROPPER_COUPLING)
+    element_self_block = matrix(floats, float_layout, Floats.ELEMENT_SELF_BLOCK)
+
     h, beta, gamma, alpha_f, w = coefficients[0], coefficients[1], coefficients[2], coefficients[4], coefficients[7]
     if predict:
         load_old = load
@@ -338,10 +432,7 @@ def step(d, v, a, contact_force, contact_x, predict, ns, slack, correction,
             _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force, contact_x, shape,
                         start_load)
             load_old = start_load
-        predict_rhs(d, v, a, load, load_old, coefficients,
-                    (mass_pairs, mass_previous, mass_start, mass_rows, mass_cols, mass_values),
-                    (stiffness_pairs, stiffness_previous, stiffness_start, stiffness_rows, stiffness_cols,
-                     stiffness_values), work, rhs)
+        predict_rhs(d, v, a, load, load_old, coefficients, mass, stiffness, work, rhs)
         forward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, rhs)
     backward_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, rhs, d1)
 
