@@ -114,7 +114,7 @@ def clear_ends(work):  # pragma: no cover - compiled
 
 @njit(cache=True, boundscheck=False)
 def _add_plain_rows(out, previous, pairs, work, start, stop):  # pragma: no cover - compiled
-    """out[j] += A[j] u for the rows ``start`` ≤ j < ``stop``, of positions without point entries.
+    """out[j] += A[j] u for the rows ``start`` ≤ j < ``stop`` without their point entries.
 
     Row j's terms are at index j of each stream: the previous position's coefficients
     (``previous``) with the operand stored at j, its own at PAD + j with the operand at PAD + j,
@@ -138,40 +138,51 @@ def _add_plain_rows(out, previous, pairs, work, start, stop):  # pragma: no cove
 @njit(cache=True, boundscheck=False)
 def accumulate(out, matrix, work):  # pragma: no cover - compiled
     """out += A u for A = ``matrix`` (:class:`Chains`), each row's terms in ascending column order,
-    the operand u spread in ``work`` (:func:`spread_pair`). The rows of arrays are taken once,
-    outside the loop: inside it, each would cost two atomic reference counts.
+    the operand u spread in ``work`` (:func:`spread_pair`).
 
-    The rows of a run of positions without point entries are one vectorised loop
-    (:func:`_add_plain_rows`); a position with point entries goes row by row, merging them in
-    column order.
+    The rows of the few positions with point entries are summed first, row by row with their
+    point entries merged in column order, and put aside; then every row as a plain one in one
+    vectorised loop (:func:`_add_plain_rows`), and the rows put aside over theirs (one loop
+    over all rows costs less than one for each run between those positions). The rows of
+    arrays are taken once, outside the loops: inside them, each would cost two atomic reference
+    counts.
     """
     pairs, previous, point_start, point_rows, point_cols, point_values = matrix
     own_low, own_high, next_low, next_high, e0, e1 = pairs[0], pairs[1], pairs[2], pairs[3], work[0], work[1]
     previous_low, previous_high = previous[0], previous[1]
-    n_positions = out.size // DOFS_PER_NODE
-    i = 0
-    while i < n_positions:
-        end = i
-        while end < n_positions and point_start[end] == point_start[end + 1]:
-            end += 1
-        _add_plain_rows(out, previous, pairs, work, DOFS_PER_NODE * i, DOFS_PER_NODE * end)
-        if end == n_positions:
-            break
-        k = point_start[end]
-        for j in range(DOFS_PER_NODE * end, DOFS_PER_NODE * (end + 1)):
+    n_points = point_rows.size
+    n_positions = 0  # with point entries
+    k = 0
+    while k < n_points:
+        n_positions += 1
+        k = point_start[point_rows[k] // DOFS_PER_NODE + 1]
+    put_aside = np.empty(DOFS_PER_NODE * n_positions)
+    k, row = 0, 0
+    while k < n_points:
+        i = point_rows[k] // DOFS_PER_NODE
+        end = point_start[i + 1]
+        for j in range(DOFS_PER_NODE * i, DOFS_PER_NODE * (i + 1)):
             first_column = j & ~1  # the first column of row j's pair
             acc = out[j] + previous_low[j] * e0[j] + previous_high[j] * e1[j]
-            while k < point_start[end + 1] and point_rows[k] == j and point_cols[k] < first_column:
+            while k < end and point_rows[k] == j and point_cols[k] < first_column:
                 c = point_cols[k]
                 acc = acc + point_values[k] * (e1[PAD + c - 1] if c & 1 else e0[PAD + c])
                 k += 1
             acc = acc + own_low[j + PAD] * e0[j + PAD] + own_high[j + PAD] * e1[j + PAD]
-            while k < point_start[end + 1] and point_rows[k] == j:
+            while k < end and point_rows[k] == j:
                 c = point_cols[k]
                 acc = acc + point_values[k] * (e1[PAD + c - 1] if c & 1 else e0[PAD + c])
                 k += 1
-            out[j] = acc + next_low[j + PAD] * e0[j + 2 * PAD] + next_high[j + PAD] * e1[j + 2 * PAD]
-        i = end + 1
+            put_aside[row] = acc + next_low[j + PAD] * e0[j + 2 * PAD] + next_high[j + PAD] * e1[j + 2 * PAD]
+            row += 1
+    _add_plain_rows(out, previous, pairs, work, 0, out.size)
+    k, row = 0, 0
+    while k < n_points:
+        i = point_rows[k] // DOFS_PER_NODE
+        for j in range(DOFS_PER_NODE * i, DOFS_PER_NODE * (i + 1)):
+            out[j] = put_aside[row]
+            row += 1
+        k = point_start[i + 1]
 
 
 @njit(cache=True, boundscheck=False)
