@@ -12,8 +12,8 @@ Sections:
    (solve cost x steps) and (loop wall time) / (solve cost x solves made); the cost
    of one catenary step from a state of the run and of its parts (predictor and
    right-hand side, solve, active set and its response, correction, the compiled
-   step whole, the Python around it), of a step repeated at frozen time and of a
-   local solve (a contact column of a new element).
+   step whole and of that the passing of its arguments, the Python around it), of a
+   step repeated at frozen time and of a local solve (a contact column of a new element).
    Aim: the catenary step within 2.5 times the solves it makes (reported).
 3. Why numba: the block-tridiagonal solve against LAPACK's banded Cholesky
    solve (``dpbtrs``) of the same effective matrix, and the compiled product of
@@ -274,6 +274,7 @@ def measure_split(catenary):
         kernels.step = compiled
     args = list(arguments[0])
     args[5] = True  # predict
+    passing = _does_nothing_with_the_arguments_of(compiled)
     c = catenary
     st = c.structure
     element = c._contact_element(step_inputs[0])
@@ -309,12 +310,22 @@ def measure_split(catenary):
         "correction": lambda: kernels.correct(d1, state.displacement, state.velocity, state.acceleration,
                                               c.scheme.beta, c.scheme.gamma, c.scheme.h, v1, a1),
         "compiled step (kernels.step)": lambda: compiled(*args),
+        "  of it, passing its arguments": lambda: passing(*args),
         "catenary step (CatenaryDynamics.step)": fresh_step,
         "step repeated at frozen time": lambda: catenary.step(state, *step_inputs),
         "local solve of a contact column": lambda: solve_local_into(*c.factor.factors, unit, node, node, column,
                                                                     window),
     }
     return interleaved_medians(parts)
+
+
+def _does_nothing_with_the_arguments_of(kernel):
+    """A compiled function of ``kernel``'s arguments that does nothing: what passing them costs."""
+    import inspect
+    names = ", ".join(inspect.signature(kernel.py_func).parameters)
+    namespace = {}
+    exec(f"def does_nothing({names}):\n    return 0", namespace)
+    return numba.njit(namespace["does_nothing"])
 
 
 def interleaved_medians(functions, calls=CALLS_PER_BATCH, batches=BATCHES):
@@ -338,7 +349,7 @@ def print_split(split, floor, run):
     whole = split["catenary step (CatenaryDynamics.step)"]
     compiled = split["compiled step (kernels.step)"]
     rows = [(label, f"{t * 1e6:8.1f} us   {t / whole:5.0%}") for label, t in split.items()]
-    rows.insert(5, ("Python around it (step - compiled)", f"{(whole - compiled) * 1e6:8.1f} us   "
+    rows.insert(6, ("Python around it (step - compiled)", f"{(whole - compiled) * 1e6:8.1f} us   "
                                                           f"{(whole - compiled) / whole:5.0%}"))
     solves = run["solves_per_step"] * floor["solve_s"]
     ratio = whole / solves

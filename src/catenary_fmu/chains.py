@@ -8,9 +8,11 @@ pair and the same pair of the positions before and after: six numbers (columns 8
 8(i−1) + 2p + 1, 8i + 2p, …, 8(i+1) + 2p + 1 with 2p = r & 6). The matrices are symmetric, so
 four are stored, as four streams over the rows: ``pairs[0:2, PAD + j]`` its own pair's,
 ``pairs[2:4, PAD + j]`` the next position's (zero at the end); the previous position's are
-those of the rows before, A[j, 8(i−1) + 2p + s] = pairs[2 + (r & 1), PAD + 8(i−1) + 2p + s].
+those of the rows before, A[j, 8(i−1) + 2p + s] = pairs[2 + (r & 1), PAD + 8(i−1) + 2p + s],
+and also kept laid out by row j (``previous``), so that a product reads index j of every
+stream for row j and vectorises over the rows.
 Whatever else a position couples, the droppers (messenger to contact wire) and the steady arms
-(vertical to lateral), is a short list of point entries by position. A product then reads four numbers a row in one
+(vertical to lateral), is a short list of point entries by position. A product then reads six numbers a row in one
 pass (a matrix stored by its 11 or 13 diagonals reads that many, half of them zeros, in as
 many passes), and adds each row's terms in ascending column order, as a product by diagonals
 and scipy's CSR product do.

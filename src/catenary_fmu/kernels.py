@@ -8,12 +8,13 @@
   responses added over the windows where they are not zero;
 - ``step``: prediction, right-hand side, the block-tridiagonal solve
   (:mod:`catenary_fmu.blocksolve`), the active set, its response, the correction
-  and the outputs at the contact point, into buffers the caller owns (nothing is
-  allocated in the step but the reduced system when droppers are slack).
+  and the outputs at the contact point, into buffers the caller owns, packed in two
+  (:class:`Floats`, :class:`Integers`; nothing is allocated in the step but the reduced
+  system when droppers are slack and the few rows a chain product puts aside).
 
 In numpy these cost several times the banded solve itself, in temporaries and
 interpreter overhead; ``make bench`` measures the step against that solve.
-Matrices come in chain storage (:mod:`catenary_fmu.chains`): four numbers a row and a few point entries.
+Matrices come in chain storage (:mod:`catenary_fmu.chains`): six numbers a row and a few point entries.
 """
 from __future__ import annotations
 
