@@ -102,8 +102,6 @@ class CatenaryDynamics:
     def __init__(self, structure: Structure, shape: StaticShape, scheme: GeneralizedAlpha,
                  contact_stiffness: float, max_active_set_iterations: int):
         self.structure, self.shape, self.scheme = structure, shape, scheme
-        self.contact_stiffness = contact_stiffness
-        self.max_active_set_iterations = int(max_active_set_iterations)
         damping = structure.damping()
         c_m, c_c, c_k = scheme.effective_coefficients()
         k_eff = c_m * structure.mass + c_k * structure.stiffness
@@ -134,7 +132,7 @@ class CatenaryDynamics:
             F.NODE_COLUMNS: (NODES_KEPT, 2, n), F.ELEMENT_GEOMETRY: (8,), F.ELEMENT_DROPPER_COUPLING: (4, nd),
             F.ELEMENT_SELF_BLOCK: (4, 4)})
         self._integers = Packed(np.int64, {
-            I.SETTINGS: np.array([structure.droppers_linear, self.max_active_set_iterations]),
+            I.SETTINGS: np.array([structure.droppers_linear, int(max_active_set_iterations)]),
             I.MASS_START: mass.point_start, I.MASS_ROWS: mass.point_rows, I.MASS_COLS: mass.point_cols,
             I.STIFFNESS_START: stiffness.point_start, I.STIFFNESS_ROWS: stiffness.point_rows,
             I.STIFFNESS_COLS: stiffness.point_cols, I.CROSS: cross, I.TOP: top, I.BOTTOM: bottom,
@@ -171,6 +169,15 @@ class CatenaryDynamics:
             window=integers[I.ELEMENT_WINDOW], dropper_coupling=floats[F.ELEMENT_DROPPER_COUPLING],
             self_block=floats[F.ELEMENT_SELF_BLOCK])
         self._last_prediction = None
+
+    @property
+    def contact_stiffness(self) -> float:
+        """The penalty stiffness of the contact [N/m] (as the step reads it: in its packed constants)."""
+        return float(self._floats.views[kernels.Floats.STIFFNESSES][1])
+
+    @property
+    def max_active_set_iterations(self) -> int:
+        return int(self._integers.views[kernels.Integers.SETTINGS][1])
 
     # -- matrix products -------------------------------------------------------------------
     def mass_times(self, x):
