@@ -13,8 +13,9 @@ Sections:
    of one catenary step from a state of the run and of its parts (predictor and
    right-hand side, solve, active set and its response, correction, the compiled
    step whole and of that the passing of its arguments, the Python around it), of a
-   step repeated at frozen time and of a local solve (a contact column of a new element).
-   Aim: the catenary step within 2.5 times the solves it makes (reported).
+   step repeated at frozen time, of a local solve (a contact column of a new element) and of
+   a whole solve, in turns with the rest: the step against it. Aim: the catenary step within
+   2.5 times the solves it makes (reported).
 3. Why numba: the block-tridiagonal solve against LAPACK's banded Cholesky
    solve (``dpbtrs``) of the same effective matrix, and the compiled product of
    the mass matrix in chain storage against scipy's CSR product.
@@ -247,6 +248,9 @@ def pantograph_steps(catenary, speed_kmh, x_start, steps):
     return cat_state, contact, (x_start + speed * h * (steps + 1), head_free, compliance)
 
 
+WHOLE_SOLVE = "one solve (BlockTridiagonal.solve, as in 2)"
+
+
 def measure_split(catenary):
     """One catenary step from a state of the 250 km/h run, and its parts on the same buffers.
 
@@ -315,6 +319,7 @@ def measure_split(catenary):
         "step repeated at frozen time": lambda: catenary.step(state, *step_inputs),
         "local solve of a contact column": lambda: solve_local_into(*c.factor.factors, unit, node, node, column,
                                                                     window),
+        WHOLE_SOLVE: lambda rhs=representative_rhs(c): c.factor.solve(rhs),
     }
     return interleaved_medians(parts)
 
@@ -343,7 +348,7 @@ def interleaved_medians(functions, calls=CALLS_PER_BATCH, batches=BATCHES):
     return {label: statistics.median(times) for label, times in per_call.items()}
 
 
-def print_split(split, floor, run):
+def print_split(split, run):
     section(f"2b. Split of the catenary step at {SPEED_KMH:g} km/h (median of {BATCHES} batches of "
             f"{CALLS_PER_BATCH} calls, the parts' batches in turns)")
     whole = split["catenary step (CatenaryDynamics.step)"]
@@ -351,10 +356,10 @@ def print_split(split, floor, run):
     rows = [(label, f"{t * 1e6:8.1f} us   {t / whole:5.0%}") for label, t in split.items()]
     rows.insert(6, ("Python around it (step - compiled)", f"{(whole - compiled) * 1e6:8.1f} us   "
                                                           f"{(whole - compiled) / whole:5.0%}"))
-    solves = run["solves_per_step"] * floor["solve_s"]
-    ratio = whole / solves
+    solve = split[WHOLE_SOLVE]  # (measured in turns with the step, as section 2's solve)
+    ratio = whole / (run["solves_per_step"] * solve)
     rows.append(("catenary step / (solves per step x solve)",
-                 f"{ratio:8.2f}     ({run['solves_per_step']:.3f} x {floor['solve_s'] * 1e6:.1f} us; aim <= "
+                 f"{ratio:8.2f}     ({run['solves_per_step']:.3f} x {solve * 1e6:.1f} us; aim <= "
                  f"{STEP_AIM}: {'reached' if ratio <= STEP_AIM else 'not reached'})"))
     rows.append(("the run's step / catenary step", f"{run['us_per_step'] / (whole * 1e6):8.2f}     (the rest: "
                                                      f"pantograph, recording, the loop)"))
@@ -776,7 +781,7 @@ def main():
     catenary = catenary_fmu.build(catenary_defaults())
     floor = measure_floor(catenary, run)
     print_floor(floor)
-    step_ratio = print_split(measure_split(catenary), floor, run)
+    step_ratio = print_split(measure_split(catenary), run)
 
     solvers, products = compare_solvers(catenary), compare_mass_products(catenary)
     print_comparisons(solvers, products)
