@@ -15,9 +15,10 @@ Sections:
    (solve cost x steps) and (loop wall time) / (solve cost x solves made); the cost
    of one catenary step from a state of the run and of its parts (predictor and
    right-hand side, solve, active set and its response, correction, the compiled
-   step whole, the Python around it), of a step repeated at frozen time and of a
-   local solve (a contact column of a new element).
-   Aim: the catenary step within 2.5 times the solves it makes (reported).
+   step whole and of that the passing of its arguments, the Python around it), of a
+   step repeated at frozen time, of a local solve (a contact column of a new element) and of
+   a whole solve, in turns with the rest: the step against it. Aim: the catenary step within
+   2.5 times the solves it makes (reported).
 3. Why numba: the block-tridiagonal solve against LAPACK's banded Cholesky
    solve (``dpbtrs``) of the same effective matrix, and the compiled product of
    the mass matrix in chain storage against scipy's CSR product.
@@ -309,6 +310,9 @@ def pantograph_steps(catenary, speed_kmh, x_start, steps):
     return cat_state, contact, (x_start + speed * h * (steps + 1), head_free, compliance)
 
 
+WHOLE_SOLVE = "one solve (BlockTridiagonal.solve, as in 2)"
+
+
 def measure_split(catenary):
     """One catenary step from a state of the 250 km/h run, and its parts on the same buffers.
 
@@ -336,6 +340,7 @@ def measure_split(catenary):
         kernels.step = compiled
     args = list(arguments[0])
     args[5] = True  # predict
+    passing = _does_nothing_with_the_arguments_of(compiled)
     c = catenary
     st = c.structure
     element = c._contact_element(step_inputs[0])
@@ -371,12 +376,23 @@ def measure_split(catenary):
         "correction": lambda: kernels.correct(d1, state.displacement, state.velocity, state.acceleration,
                                               c.scheme.beta, c.scheme.gamma, c.scheme.h, v1, a1),
         "compiled step (kernels.step)": lambda: compiled(*args),
+        "  of it, passing its arguments": lambda: passing(*args),
         "catenary step (CatenaryDynamics.step)": fresh_step,
         "step repeated at frozen time": lambda: catenary.step(state, *step_inputs),
         "local solve of a contact column": lambda: solve_local_into(*c.factor.factors, unit, node, node, column,
                                                                     window),
+        WHOLE_SOLVE: lambda rhs=representative_rhs(c): c.factor.solve(rhs),
     }
     return interleaved_medians(parts)
+
+
+def _does_nothing_with_the_arguments_of(kernel):
+    """A compiled function of ``kernel``'s arguments that does nothing: what passing them costs."""
+    import inspect
+    names = ", ".join(inspect.signature(kernel.py_func).parameters)
+    namespace = {}
+    exec(f"def does_nothing({names}):\n    return 0", namespace)
+    return numba.njit(namespace["does_nothing"])
 
 
 def interleaved_medians(functions, calls=CALLS_PER_BATCH, batches=BATCHES):
@@ -394,18 +410,18 @@ def interleaved_medians(functions, calls=CALLS_PER_BATCH, batches=BATCHES):
     return {label: statistics.median(times) for label, times in per_call.items()}
 
 
-def print_split(split, floor, run):
+def print_split(split, run):
     section(f"2b. Split of the catenary step at {SPEED_KMH:g} km/h (median of {BATCHES} batches of "
             f"{CALLS_PER_BATCH} calls, the parts' batches in turns)")
     whole = split["catenary step (CatenaryDynamics.step)"]
     compiled = split["compiled step (kernels.step)"]
     rows = [(label, f"{t * 1e6:8.1f} us   {t / whole:5.0%}") for label, t in split.items()]
-    rows.insert(5, ("Python around it (step - compiled)", f"{(whole - compiled) * 1e6:8.1f} us   "
+    rows.insert(6, ("Python around it (step - compiled)", f"{(whole - compiled) * 1e6:8.1f} us   "
                                                           f"{(whole - compiled) / whole:5.0%}"))
-    solves = run["solves_per_step"] * floor["solve_s"]
-    ratio = whole / solves
+    solve = split[WHOLE_SOLVE]  # (measured in turns with the step, as section 2's solve)
+    ratio = whole / (run["solves_per_step"] * solve)
     rows.append(("catenary step / (solves per step x solve)",
-                 f"{ratio:8.2f}     ({run['solves_per_step']:.3f} x {floor['solve_s'] * 1e6:.1f} us; aim <= "
+                 f"{ratio:8.2f}     ({run['solves_per_step']:.3f} x {solve * 1e6:.1f} us; aim <= "
                  f"{STEP_AIM}: {'reached' if ratio <= STEP_AIM else 'not reached'})"))
     rows.append(("the run's step / catenary step", f"{run['us_per_step'] / (whole * 1e6):8.2f}     (the rest: "
                                                      f"pantograph, recording, the loop)"))
@@ -827,7 +843,7 @@ def main():
     catenary = catenary_fmu.build(catenary_defaults())
     floor = measure_floor(catenary, run)
     print_floor(floor)
-    step_ratio = print_split(measure_split(catenary), floor, run)
+    step_ratio = print_split(measure_split(catenary), run)
 
     solvers, products = compare_solvers(catenary), compare_mass_products(catenary)
     print_comparisons(solvers, products)
