@@ -164,7 +164,7 @@ class ModelSlave(Fmi2Slave):
         parameters = self.bundle.import_module("modelkit.parameters")
         self.defaults = parameters.ParameterSet.from_file(Path(self.bundle.root) / self.PARAMETER_FILE)
         self.phase = INSTANTIATED
-        self._fixed_parameters = None
+        self._parameter_set = None  # parameters() for the current values, until a parameter is set
         self.model = None        # what model_for last built
         self.p = None            # the parameter set it was built from
         self._model_key = None   # and that set's values
@@ -340,14 +340,13 @@ class ModelSlave(Fmi2Slave):
     def parameters(self):
         """The parameter set with the FMI values applied, checked by ``ParameterSet.override``.
 
-        Parameters are fixed once stepping starts, so from then on the set is built once
-        (outputs and state restores ask for it at every step)."""
-        if self._fixed_parameters is not None:
-            return self._fixed_parameters
-        p = self._build_parameters()
-        if self.phase in (STEPPING, TERMINATED):
-            self._fixed_parameters = p
-        return p
+        Built once for the values at hand and again only after a parameter is set (or a state
+        with other parameters restored): the outputs in initialization mode ask for it at every
+        read (a master's initialization loop reads them a hundred times), state restores at
+        every step, and parameters are fixed once stepping starts."""
+        if self._parameter_set is None:
+            self._parameter_set = self._build_parameters()
+        return self._parameter_set
 
     def model_for(self, build: Callable[[Any], Any]):
         """The model for the current parameter set: the last one built if the set is the same
@@ -392,7 +391,7 @@ class ModelSlave(Fmi2Slave):
                                           f"the new value {value!r} is ignored")
             return
         self.values[name] = value
-        self._parameters_saved = None
+        self._parameters_saved = self._parameter_set = None
         self._dirty = True
 
     def _output(self, getter: Callable[[], Any]):
@@ -552,9 +551,8 @@ class ModelSlave(Fmi2Slave):
                 raise SlaveError(f"the FMU state belongs to {state.model} (bundle {state.bundle}), "
                                  f"not to this {type(self).__name__} (bundle {self.bundle.id})")
             parameters = state.parameters
-            if state.phase not in (STEPPING, TERMINATED) or (
-                    parameters is not self._parameters_saved and parameters != self._parameters_for_state()):
-                self._fixed_parameters = None
+            if parameters is not self._parameters_saved and parameters != self._parameters_for_state():
+                self._parameter_set = None
             self.values.update(parameters)
             self._parameters_saved = parameters
             table = self.real_values

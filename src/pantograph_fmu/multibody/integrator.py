@@ -260,12 +260,17 @@ def static_equilibrium(system: System, q_guess: np.ndarray, inputs: np.ndarray, 
     q = np.array(q_guess, float)
     lam = np.zeros(nc)
     zero_v = np.zeros(n)
+    # the Newton matrix [[K, Φ_qᵀ], [Φ_q, 0]], filled in place at each iteration (np.block costs
+    # more than the iteration's arithmetic; the same entries)
+    matrix = np.zeros((n + nc, n + nc))
     for _ in range(max_iterations):
         jac = constraint_jacobian(s, q)
         r = np.concatenate([jac.T @ lam - applied_force(s, q, zero_v, inputs), constraint_residual(s, q, targets)])
         k_t, _ = force_tangents(s, q, zero_v, inputs)
-        top = k_t + np.diag(constraint_hessian_diagonal(s, q, lam))
-        dx = np.linalg.solve(np.block([[top, jac.T], [jac, np.zeros((nc, nc))]]), r)
+        matrix[:n, :n] = k_t + np.diag(constraint_hessian_diagonal(s, q, lam))
+        matrix[:n, n:] = jac.T
+        matrix[n:, :n] = jac
+        dx = np.linalg.solve(matrix, r)
         step = np.abs(dx[:n]).max()
         scale = min(1.0, 0.2 / step) if step > 0 else 1.0      # limit the first, far-off updates
         q -= scale * dx[:n]
