@@ -20,6 +20,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
+
 from modelkit.errors import ModelError
 from modelkit.model import finite_input
 
@@ -57,7 +59,7 @@ class AerodynamicModel:
         density = p["operation.air_density_kg_per_m3"] / p["air.reference_density_kg_per_m3"]
         factor = {"x": p["operation.drag_factor"], "z": p["operation.lift_factor"], "m": p["operation.moment_factor"]}
         # each load's factor, in the order of LOADS
-        self.scale = tuple(density * factor["m" if name.endswith("moment_Nm") else name[-3]] for name in LOADS)
+        self.scale = np.array([density * factor["m" if name.endswith("moment_Nm") else name[-3]] for name in LOADS])
 
     @classmethod
     def from_parameters(cls, p, log, table_file: str | Path | None = None) -> "AerodynamicModel":
@@ -91,8 +93,7 @@ class AerodynamicModel:
                 f"the nearest edge value is used"))
         point = (air_speed, height)
         if self._last_point is None or self._last_point[0] != point:
-            loads = self.interpolate.loads(self.knee_leading, air_speed, height)
-            self._last_point = (point, tuple(load * scale for load, scale in zip(loads, self.scale)))
+            self._last_point = (point, self.interpolate.loads(self.knee_leading, air_speed, height, self.scale))
         return AerodynamicLoad(*self._last_point[1], air_speed, t)
 
     # -- the protocol ---------------------------------------------------------------------------------

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 from scipy.interpolate import PchipInterpolator
 
 from modelkit.errors import ModelError
@@ -221,6 +222,20 @@ def pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.vstack([edge(h[0], h[1], m[0], m[1]), inner, edge(h[-1], h[-2], m[-1], m[-2])])
 
 
+@njit(cache=True)
+def _hermite_loads(values, slopes, j, w0, w1, w2, w3, beyond, factor, scale):
+    """The loads on the segment of height nodes j, j + 1 from their values and slopes there, (H, 9) each, with
+    the cubic Hermite weights w0..w3, times ``factor`` where ``beyond`` (the v² law past the highest speed),
+    times ``scale`` (each load's): the arithmetic of :meth:`TableInterpolator.loads`, in its order."""
+    out = np.empty(values.shape[1])
+    for k in range(values.shape[1]):
+        load = w0 * values[j, k] + w1 * slopes[j, k] + w2 * values[j + 1, k] + w3 * slopes[j + 1, k]
+        if beyond:
+            load = load * factor
+        out[k] = load * scale[k]
+    return out
+
+
 class TableInterpolator:
     """Monotone cubic interpolation in the air speed squared, then in the working height (the module's
     docstring), in two stages. At a speed (a run's train speed is constant) the loads at every height
@@ -237,23 +252,25 @@ class TableInterpolator:
         self._along_speed = [PchipInterpolator(table.air_speeds_m_per_s ** 2, table.loads[d], axis=0) for d in (0, 1)]
         self._heights = table.working_heights_m.tolist()
         self._height_steps = np.diff(table.working_heights_m).tolist()
-        self._at_speed = None   # ((direction, speed), node loads (H rows of 9), node slopes along the height)
+        self._unscaled = np.ones(len(LOADS))
+        self._at_speed = None   # ((direction, speed), node loads (H, 9), node slopes along the height (H, 9))
 
     def outside(self, air_speed_m_per_s: float, working_height_m: float) -> tuple[bool, bool]:
         """Whether the speed is beyond the table (the v² law is used) and whether the height is (clamped)."""
         return (abs(air_speed_m_per_s) > self.highest_speed_m_per_s,
                 not self._heights[0] <= working_height_m <= self._heights[-1])
 
-    def _height_nodes(self, direction: int, speed: float) -> tuple[list, list]:
+    def _height_nodes(self, direction: int, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """The loads at every height node at ``speed`` (in the table) and their slopes along the height."""
         if self._at_speed is None or self._at_speed[0] != (direction, speed):
-            values = self._along_speed[direction](speed ** 2)
-            slopes = pchip_slopes(self.table.working_heights_m, values)
-            self._at_speed = ((direction, speed), values.tolist(), slopes.tolist())
+            values = np.ascontiguousarray(self._along_speed[direction](speed ** 2))
+            slopes = np.ascontiguousarray(pchip_slopes(self.table.working_heights_m, values))
+            self._at_speed = ((direction, speed), values, slopes)
         return self._at_speed[1], self._at_speed[2]
 
-    def loads(self, knee_leading: bool, air_speed_m_per_s: float, working_height_m: float) -> tuple[float, ...]:
-        """The nine loads at a point, in the order of ``LOADS``."""
+    def loads(self, knee_leading: bool, air_speed_m_per_s: float, working_height_m: float,
+              scale: np.ndarray | None = None) -> tuple[float, ...]:
+        """The nine loads at a point, in the order of ``LOADS``, each times its ``scale`` if given."""
         if air_speed_m_per_s < 0.0:          # the flow reverses
             knee_leading, air_speed_m_per_s = not knee_leading, -air_speed_m_per_s
         speed = min(air_speed_m_per_s, self.highest_speed_m_per_s)
@@ -263,15 +280,14 @@ class TableInterpolator:
         j = min(max(bisect_right(heights, height) - 1, 0), len(heights) - 2)
         step = self._height_steps[j]
         t = (height - heights[j]) / step
-        # the cubic Hermite basis on the segment, the first-derivative terms scaled by its length
+        # the cubic Hermite basis on the segment, the first-derivative terms scaled by its length (here, as
+        # Python's ** is the C library's pow, which compiled code would replace by products for t ** 2)
         w0, w1 = 2 * t ** 3 - 3 * t ** 2 + 1, (t ** 3 - 2 * t ** 2 + t) * step
         w2, w3 = -2 * t ** 3 + 3 * t ** 2, (t ** 3 - t ** 2) * step
-        loads = [w0 * y0 + w1 * d0 + w2 * y1 + w3 * d1
-                 for y0, d0, y1, d1 in zip(values[j], slopes[j], values[j + 1], slopes[j + 1])]
-        if air_speed_m_per_s > speed:
-            factor = (air_speed_m_per_s / speed) ** 2
-            loads = [value * factor for value in loads]
-        return tuple(loads)
+        beyond = air_speed_m_per_s > speed
+        factor = (air_speed_m_per_s / speed) ** 2 if beyond else 1.0
+        return tuple(_hermite_loads(values, slopes, j, w0, w1, w2, w3, beyond, factor,
+                                    self._unscaled if scale is None else scale).tolist())
 
     def __call__(self, knee_leading: bool, air_speed_m_per_s: float, working_height_m: float) -> dict:
         """The nine loads by name at a point."""

@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-from bisect import bisect_right
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 from scipy.interpolate import RectBivariateSpline
 
 from modelkit.errors import ModelError
@@ -199,17 +199,22 @@ def write_default_table(file) -> None:
     write_table(build_table(p), file, p)
 
 
-def _cubic_bspline_basis(knots: list[float], x: float) -> tuple[int, list[float]]:
+@njit(cache=True)
+def _cubic_bspline_basis(knots: np.ndarray, x: float):
     """The index of the first of the four cubic B-splines on ``knots`` that are non-zero at ``x``
     (within the knots' base interval) and their values there: FITPACK's ``fpbspl`` (de Boor's
     recurrence, degree 1, 2, 3) written out in its order of operations, the interval found as
     ``fpbisp`` finds it (the last one for x at the upper end).
 
-    >>> _cubic_bspline_basis([0.0] * 4 + [1.0] * 4, 0.5)   # one cubic piece: the Bernstein polynomials
-    (0, [0.125, 0.375, 0.375, 0.125])
+    >>> _cubic_bspline_basis(np.array([0.0] * 4 + [1.0] * 4), 0.5)   # one cubic piece: the Bernstein polynomials
+    (0, 0.125, 0.375, 0.375, 0.125)
     """
-    interval = min(max(bisect_right(knots, x) - 1, 3), len(knots) - 5)
-    t0, t1, t2, t3, t4, t5 = knots[interval - 2:interval + 4]     # t2 <= x < t3 (t2 < t3)
+    above = 0                       # the knots <= x (bisect_right)
+    while above < knots.shape[0] and knots[above] <= x:
+        above += 1
+    interval = min(max(above - 1, 3), knots.shape[0] - 5)
+    t0, t1, t2, t3, t4, t5 = (knots[interval - 2], knots[interval - 1], knots[interval], knots[interval + 1],
+                              knots[interval + 2], knots[interval + 3])     # t2 <= x < t3 (t2 < t3)
     f = 1.0 / (t3 - t2)
     a0, a1 = 0.0 + f * (t3 - x), f * (x - t2)
     f = a0 / (t3 - t1)
@@ -222,7 +227,25 @@ def _cubic_bspline_basis(knots: list[float], x: float) -> tuple[int, list[float]
     c1, c2 = c1 + f * (t4 - x), f * (x - t1)
     f = b2 / (t5 - t2)
     c2, c3 = c2 + f * (t5 - x), f * (x - t2)
-    return interval - 3, [c0, c1, c2, c3]
+    return interval - 3, c0, c1, c2, c3
+
+
+@njit(cache=True)
+def _bicubic_loads(height_knots, lateral_knots, coefficients, height_m, lateral_m):
+    """The three splines (``coefficients[k]``, rows along the height) at a point inside the grid: FITPACK's
+    ``bispev`` sum, rows outer, (coefficient x height weight) x lateral weight, in its order."""
+    row, a0, a1, a2, a3 = _cubic_bspline_basis(height_knots, height_m)
+    column, b0, b1, b2, b3 = _cubic_bspline_basis(lateral_knots, lateral_m)
+    along_height = (a0, a1, a2, a3)
+    loads = np.empty(3)
+    for k in range(3):
+        total = 0.0
+        for i in range(4):
+            a, line = along_height[i], coefficients[k, row + i]
+            total = (total + line[column] * a * b0 + line[column + 1] * a * b1 + line[column + 2] * a * b2
+                     + line[column + 3] * a * b3)
+        loads[k] = total
+    return loads[0], loads[1], loads[2]
 
 
 class TableInterpolator:
@@ -238,9 +261,9 @@ class TableInterpolator:
         self._splines = [RectBivariateSpline(h, y, values, kx=3, ky=3, s=0) for values in
                          (table.force_N_per_A2, table.moment_Nm_per_A2, table.frame_force_N_per_A2)]
         # one grid, degree and smoothing: the three splines have the same knots
-        self._height_knots, self._lateral_knots = (knots.tolist() for knots in self._splines[0].tck[:2])
+        self._height_knots, self._lateral_knots = (np.array(knots, float) for knots in self._splines[0].tck[:2])
         columns = len(self._lateral_knots) - 4
-        self._coefficients = [spline.tck[2].reshape(-1, columns).tolist() for spline in self._splines]
+        self._coefficients = np.array([spline.tck[2].reshape(-1, columns) for spline in self._splines], float)
         self._height_range, self._lateral_range = (float(h[0]), float(h[-1])), (float(y[0]), float(y[-1]))
 
     def clamped(self, working_height_m: float, lateral_position_m: float) -> tuple[float, float, bool]:
@@ -251,13 +274,4 @@ class TableInterpolator:
     def __call__(self, working_height_m: float, lateral_position_m: float) -> PantographLoad:
         """The loads per A² at a point, clamped to the grid."""
         hc, yc, _ = self.clamped(working_height_m, lateral_position_m)
-        row, along_height = _cubic_bspline_basis(self._height_knots, hc)
-        column, (b0, b1, b2, b3) = _cubic_bspline_basis(self._lateral_knots, yc)
-        loads = []
-        for coefficients in self._coefficients:
-            total = 0.0     # bispev's sum: rows outer, (coefficient x height weight) x lateral weight
-            for a, line in zip(along_height, coefficients[row:row + 4]):
-                c0, c1, c2, c3 = line[column:column + 4]
-                total = total + c0 * a * b0 + c1 * a * b1 + c2 * a * b2 + c3 * a * b3
-            loads.append(total)
-        return PantographLoad(*loads)
+        return PantographLoad(*_bicubic_loads(self._height_knots, self._lateral_knots, self._coefficients, hc, yc))

@@ -81,10 +81,12 @@ MODELS = {
                                    ("numpy", "scipy", "numba"), "pantograph_fmu/fmu/PantographVehicle.md"),
     # the force table is built from the parameter file at every build (pantocat em table does the same)
     "Electromagnetics": ModelSpec("Electromagnetics", "em_fmu/fmu/electromagnetics_slave.py", ("em_fmu",),
-                                  ("numpy", "scipy.interpolate"), ("numpy", "scipy"), "em_fmu/fmu/README.md",
+                                  ("numpy", "scipy.interpolate", "numba"), ("numpy", "scipy", "numba"),
+                                  "em_fmu/fmu/README.md",
                                   generated=(("em_fmu/force_table.csv", "em_fmu.table:write_default_table"),)),
     "Aerodynamics": ModelSpec("Aerodynamics", "aero_fmu/fmu/aerodynamics_slave.py", ("aero_fmu",),
-                              ("numpy", "scipy.interpolate"), ("numpy", "scipy"), "aero_fmu/fmu/README.md",
+                              ("numpy", "scipy.interpolate", "numba"), ("numpy", "scipy", "numba"),
+                              "aero_fmu/fmu/README.md",
                               generated=(("aero_fmu/aerodynamics_table.csv", "aero_fmu.table:write_default_table"),)),
 }
 
