@@ -209,8 +209,10 @@ def write_broken_table(file) -> None:
 
 def test_a_table_that_does_not_parse_is_refused_naming_file_and_row(tmp_path):
     spec = fmubuild.MODELS[MODEL]
-    broken = fmubuild.ModelSpec(**{**vars(spec), "generated": (("em_fmu/force_table.csv",
-                                                                 "test_em_fmu:write_broken_table"),)})
+    # built without numba among the modules it requires: the build would run the FMU to ship its
+    # compiled kernels, which the broken table stops (numba compiles them at the first step instead)
+    broken = fmubuild.ModelSpec(**{**vars(spec), "requires": tuple(m for m in spec.requires if m != "numba"),
+                                   "generated": (("em_fmu/force_table.csv", "test_em_fmu:write_broken_table"),)})
     path = fmubuild.build(broken, tmp_path)
     inst = Instance({MODEL: (path, extract(str(path)), read_model_description(str(path)))}, MODEL, name="broken")
     inst.initialize({})
