@@ -198,6 +198,30 @@ def test_the_working_range_moves_with_the_external_loads():
     assert above["working_height_m"] > 2.4
 
 
+def test_an_initialization_loops_trials_give_a_fresh_models_states_bit_for_bit():
+    """A model asked for many initial states (a master's initialization loop: forces inside and outside the
+    working range, loads, times) solves the equilibrium under the force first when the last range it found
+    holds it, and keeps the vehicle at rest for a time: each state is a fresh model's (which finds the
+    range's forces first), bit for bit, and most trials inside the range skip the range's four equilibria."""
+    loop = model_with(initial__use_contact_force_input=True)
+    ranges_found = []
+    find_range = loop.working_range_forces
+    loop.working_range_forces = lambda u: ranges_found.append(1) or find_range(u)
+    lift = 25.0
+    (top_N, bottom_N), _ = find_range(loop._pantograph_inputs(inputs(0.0, head_force_z_N=lift), 0.0)[0])
+    trials = [(0.0, 0.0, 0.0), (151.5, lift, 0.0), (135.0, lift, 0.0), (135.0, lift + 1e-6, 0.0),
+              (132.0, lift - 2e-6, 0.0), (top_N + 1e-6, lift, 0.0), (top_N + 1e-3, lift, 0.0),
+              (bottom_N - 1e-3, lift, 0.0), (bottom_N + 1e-6, lift, 0.0), (4650.0, lift, 0.0),
+              (120.0, 0.0, 0.0), (135.0, lift, 0.5), (133.0, lift, 0.5)]
+    for force_N, load_N, t in trials:
+        got = loop.initial_state(inputs(force_N, head_force_z_N=load_N), t)
+        fresh = model_with(initial__use_contact_force_input=True).initial_state(
+            inputs(force_N, head_force_z_N=load_N), t)
+        assert np.array_equal(got.values, fresh.values), (force_N, load_N, t)
+        assert (got.beyond_range_m, got.time_s) == (fresh.beyond_range_m, fresh.time_s)
+    assert len(ranges_found) <= len(trials) - 6
+
+
 def test_the_vehicle_starts_moving_with_the_track_without_an_impact():
     """At rest on rails that rise under the running wheels at up to ~0.1 m/s, the wheelsets would be
     struck (wheels lifting, 240 kN peaks); started quasi-statically they stay near the static load."""

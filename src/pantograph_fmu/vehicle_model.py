@@ -217,6 +217,7 @@ class PantographVehicleModel:
         self.nominal_height_m = p["drive.nominal_working_height_m"]
         self._range = {}   # external loads -> the static force and stiffness at the ends of the working range
         self._last_range = None     # the one found last
+        self._at_rest = None        # (t, rails, vehicle at rest): _vehicle_at_rest's last
         self._compile_arrays()
 
     def _compile_arrays(self) -> None:
@@ -314,6 +315,19 @@ class PantographVehicleModel:
         self._last_range = found
         return found
 
+    def _vehicle_at_rest(self, t: float) -> tuple[np.ndarray | None, VehicleState | None]:
+        """The rail heights under the wheels at the start position and the vehicle at rest on them at ``t``
+        (``vehicle.at_rest_on``; None, None without the vehicle): the same for every force and load an
+        initialization loop tries, so found once for each ``t``."""
+        if not self.vehicle_enabled:
+            return None, None
+        if self._at_rest is None or self._at_rest[0] != t:
+            x, dx = self.position_m(t, t), RAIL_SLOPE_STEP_M
+            rails = self.rail_heights_m(x)
+            rate = (self.rail_heights_m(x + dx) - self.rail_heights_m(x - dx)) / (2 * dx) * self.speed_m_per_s
+            self._at_rest = (t, rails, at_rest_on(self.vehicle, rails, time_s=t, rail_velocities_m_per_s=rate))
+        return self._at_rest[1], self._at_rest[2]
+
     def _may_be_held(self, force_N: float) -> bool:
         """Whether the working range found last (for the loads of an earlier call) holds ``force_N``: a
         guess (the loads shift the range), which only decides whether ``initial_state`` tries the
@@ -395,12 +409,7 @@ class PantographVehicleModel:
             beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
             u[self._contact_input] = held
             q = self._static_equilibrium(u)
-        rails = vehicle = None
-        if self.vehicle_enabled:
-            x, dx = self.position_m(t, t), RAIL_SLOPE_STEP_M
-            rails = self.rail_heights_m(x)
-            rate = (self.rail_heights_m(x + dx) - self.rail_heights_m(x - dx)) / (2 * dx) * self.speed_m_per_s
-            vehicle = at_rest_on(self.vehicle, rails, time_s=t, rail_velocities_m_per_s=rate)
+        rails, vehicle = self._vehicle_at_rest(t)
         pose, velocity = self.base_motion(vehicle)
         height = self._contact_point(q)[0][1]
         low, high = self.p["working_range.lowest_m"], self.p["working_range.highest_m"]

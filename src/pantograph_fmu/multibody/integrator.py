@@ -35,7 +35,7 @@ for the step (rebuilt only when a joint changes between sticking and slipping or
 convergence is slow), so a step is a deterministic function of (state, inputs,
 step): a state saved and restored continues bit for bit.
 
->>> from pantograph_fmu.multibody.model import Body, RevoluteJoint, compile_system
+>>> from pantograph_fmu.multibody.model import Body, RevoluteJoint, compile_system, constraint_residual
 >>> s = compile_system([Body("rod", 1.0, 1.0 / 12, (0.5, 0.0))], [RevoluteJoint("pin", None, "rod", (0.0, 0.0))])
 >>> stepper = Stepper(s, scheme_parameters("generalized-alpha", rho_infinity=0.9))
 >>> state = stepper.initial_state(s.reference_q, np.zeros(3), np.zeros(0))
@@ -52,8 +52,7 @@ import numpy as np
 
 from pantograph_fmu.multibody import kernels
 from pantograph_fmu.multibody.model import (
-    System, applied_force, constraint_hessian_diagonal, constraint_jacobian, constraint_residual,
-    force_tangents, joint_rate_jacobian)
+    System, _constraint_terms, _force_terms, applied_force, constraint_jacobian, joint_rate_jacobian)
 
 SCHEMES = ("generalized-alpha", "hht")
 
@@ -264,10 +263,13 @@ def static_equilibrium(system: System, q_guess: np.ndarray, inputs: np.ndarray, 
     # more than the iteration's arithmetic; the same entries)
     matrix = np.zeros((n + nc, n + nc))
     for _ in range(max_iterations):
-        jac = constraint_jacobian(s, q)
-        r = np.concatenate([jac.T @ lam - applied_force(s, q, zero_v, inputs), constraint_residual(s, q, targets)])
-        k_t, _ = force_tangents(s, q, zero_v, inputs)
-        matrix[:n, :n] = k_t + np.diag(constraint_hessian_diagonal(s, q, lam))
+        # Φ, Φ_q and the Hessian's diagonal (at λ), f and K_t, each from one compiled call: the values of
+        # constraint_residual, constraint_jacobian, constraint_hessian_diagonal, applied_force, force_tangents
+        phi, jac_with_base, hessian_diagonal = _constraint_terms(s, q, lam, targets)
+        jac = jac_with_base[:, :n]
+        force, k_t, _ = _force_terms(s, q, zero_v, inputs)
+        r = np.concatenate([jac.T @ lam - force, phi])
+        matrix[:n, :n] = k_t + np.diag(hessian_diagonal[:n])
         matrix[:n, n:] = jac.T
         matrix[n:, :n] = jac
         dx = np.linalg.solve(matrix, r)
