@@ -242,8 +242,9 @@ class TableInterpolator:
     node are ``PchipInterpolator``'s along v² (built once), and their node slopes along the height are
     ``pchip_slopes``' (a node's slope depends on its neighbours only, so the slopes over the whole axis
     are those of the four nodes around any point): both are kept for the last speed asked. A point at
-    that speed is then one cubic Hermite segment in plain floats, the arithmetic of the monotone cubic
-    on the four nodes around it, in the same order (the same values as scipy's to 1e-13)."""
+    that speed is then one cubic Hermite segment (its weights here, its nine sums compiled), the
+    arithmetic of the monotone cubic on the four nodes around it, in the same order (the same values
+    as scipy's to 1e-13)."""
 
     def __init__(self, table: ForceTable):
         self.table = table

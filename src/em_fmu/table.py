@@ -250,7 +250,7 @@ def _bicubic_loads(height_knots, lateral_knots, coefficients, height_m, lateral_
 
 class TableInterpolator:
     """Bicubic interpolating splines of the three loads (``RectBivariateSpline``, s = 0, fitted once),
-    evaluated at a point in plain floats with FITPACK's arithmetic (``bispev``: the four B-splines
+    evaluated at a point in one compiled call with FITPACK's arithmetic (``bispev``: the four B-splines
     along each axis, then the sum over the 4 x 4 coefficients in its order), the values of the
     splines' own evaluation without its per-call overhead; outside the grid the nearest edge value
     (``clamped`` says whether a point was outside, for the model's warning)."""

@@ -353,7 +353,7 @@ class PantographVehicleModel:
         ``working_range_forces``, bit for bit, without the four equilibria at the range's ends."""
         try:
             q = self._static_equilibrium(u)
-        except ModelError:
+        except (ModelError, np.linalg.LinAlgError):     # (then again on the way through the range)
             return None
         height = self._contact_point(q)[0][1]
         low, high = self.p["working_range.lowest_m"], self.p["working_range.highest_m"]
