@@ -165,6 +165,26 @@ def test_the_gain_output_follows_a_set_input_without_a_step(gain):
     fmu.freeInstance()
 
 
+def test_a_parameter_set_in_initialization_mode_reaches_the_outputs_read_before_it(gain):
+    """A slave builds its parameter set once for the values at hand (a master's initialization loop reads
+    the outputs a hundred times) and anew when a parameter is set: the outputs follow either change."""
+    fmu, refs = _gain_instance(gain, "gain-parameters")
+    u, y, factor = refs["input_m"], refs["output_m"], refs["gain.factor"]
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([u, factor, refs["gain.offset_m"]], [2.0, 3.0, 0.25])
+    assert fmu.getReal([y]) == [3.0 * 2.0 + 0.25]
+    fmu.setReal([factor], [-2.0])
+    assert fmu.getReal([y]) == [-2.0 * 2.0 + 0.25]
+    fmu.setReal([u], [1.0])
+    assert fmu.getReal([y]) == [-2.0 * 1.0 + 0.25]
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 0.1, noSetFMUStatePriorToCurrentPoint=False)
+    assert fmu.getReal([y]) == [-1.75]
+    fmu.terminate()
+    fmu.freeInstance()
+
+
 def test_a_table_that_feeds_through_from_no_input_is_refused(gain):
     import fmuruntime.fmislave as fmislave
 
