@@ -23,7 +23,6 @@ compliance, ``z_head = z_free - compliance·f_c``.
 """
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
@@ -80,7 +79,7 @@ class ContactResult(NamedTuple):
 @dataclass
 class _ContactElement:
     """What the reduced system needs of the contact-wire element under the pantograph, set
-    (:func:`kernels.element_setup`, into the same buffers) when the pantograph enters it."""
+    (:func:`kernels.enter_element`, into the same buffers) when the pantograph enters it."""
     bounds: tuple[float, float]  # (x₀, x₁) of the element
     dofs: np.ndarray          # (w₀, w₀', w₁, w₁') of the contact wire, then its (v₀, v₀', v₁, v₁')
     geometry: np.ndarray      # (x₀, length, stagger₀, stagger₁, static shape at the four w unknowns)
@@ -130,14 +129,16 @@ class CatenaryDynamics:
             F.DROPPER_COLUMNS: (nd, n), F.DROPPER_COUPLING: (nd, nd), F.OPERANDS: (4, n + 2 * PAD), F.RHS: (n,),
             F.START_LOAD: (n,), F.SCRATCH: (2, nd), F.CORRECTION: (nd,), F.SHAPE: (4,), F.RESULT: (6,),
             F.NODE_COLUMNS: (NODES_KEPT, 2, n), F.ELEMENT_GEOMETRY: (8,), F.ELEMENT_DROPPER_COUPLING: (4, nd),
-            F.ELEMENT_SELF_BLOCK: (4, 4)})
+            F.ELEMENT_SELF_BLOCK: (4, 4), F.STAGGER: structure.layout.stagger, F.STATIC_SHAPE: shape.displacement,
+            F.UNIT_LOAD: np.zeros(n)})
         self._integers = Packed(np.int64, {
             I.SETTINGS: np.array([structure.droppers_linear, int(max_active_set_iterations)]),
             I.MASS_START: mass.point_start, I.MASS_ROWS: mass.point_rows, I.MASS_COLS: mass.point_cols,
             I.STIFFNESS_START: stiffness.point_start, I.STIFFNESS_ROWS: stiffness.point_rows,
             I.STIFFNESS_COLS: stiffness.point_cols, I.CROSS: cross, I.TOP: top, I.BOTTOM: bottom,
             I.DROPPER_WINDOWS: (nd, 2), I.SLACK: (nd,), I.NEW_SLACK: (nd,), I.ELEMENT_DOFS: (8,),
-            I.ELEMENT_WINDOW: (2,), I.ELEMENT_SLOTS: (2,)})
+            I.ELEMENT_WINDOW: (2,), I.ELEMENT_SLOTS: (2,), I.NODE_WINDOWS: np.zeros((NODES_KEPT, 2), np.int64),
+            I.SLOT_NODES: np.full(NODES_KEPT, -1, np.int64), I.SLOT_USES: np.zeros(NODES_KEPT, np.int64)})
         floats, integers = self._floats.views, self._integers.views
         self.load = floats[F.LOAD]
         self._coefficients = floats[F.COEFFICIENTS]
@@ -148,7 +149,7 @@ class CatenaryDynamics:
         self.n_solves = 0  # whole solves (one a step)
         self.n_local_solves = 0  # local ones (solve_local_into): dropper and contact columns
         self.n_predictions = 0
-        self._unit = np.zeros(n)  # a load for local solves, zero between them
+        self._unit = floats[F.UNIT_LOAD]  # a load for local solves, zero between them
         self._dropper_columns, self._dropper_windows = floats[F.DROPPER_COLUMNS], integers[I.DROPPER_WINDOWS]
         for j in range(nd):
             self._local_solve((top[j], bottom[j]), (-1.0, 1.0), self._dropper_columns[j], self._dropper_windows[j])
@@ -159,10 +160,8 @@ class CatenaryDynamics:
         self._scratch, self._new_slack = floats[F.SCRATCH], integers[I.NEW_SLACK]
         self._slack, self._correction = integers[I.SLACK], floats[F.CORRECTION]
         self._shape, self._result = floats[F.SHAPE], floats[F.RESULT]
-        # Columns of the last NODES_KEPT contact-wire nodes, by node: a slot of _node_columns each.
-        self._node_columns, self._node_windows = floats[F.NODE_COLUMNS], np.zeros((NODES_KEPT, 2), np.int64)
-        self._slot_of_node: OrderedDict[int, int] = OrderedDict()
-        self._element_slots = integers[I.ELEMENT_SLOTS]
+        # Columns of the last NODES_KEPT contact-wire nodes, a slot of _node_columns each (kernels.enter_element).
+        self._node_columns, self._element_slots = floats[F.NODE_COLUMNS], integers[I.ELEMENT_SLOTS]
         self._element = _ContactElement(  # none yet: bounds that hold no position
             bounds=(np.inf, -np.inf), dofs=integers[I.ELEMENT_DOFS], geometry=floats[F.ELEMENT_GEOMETRY],
             first_columns=self._node_columns[0], second_columns=self._node_columns[1],
@@ -207,38 +206,14 @@ class CatenaryDynamics:
         element = self._element
         if element.bounds[0] <= x_track <= element.bounds[1]:
             return element
-        lay, st = self.structure.layout, self.structure
+        lay = self.structure.layout
         e, _ = lay.element_at(x_track)
-        first, second = self._slot(e), self._slot(e + 1)
+        self.n_local_solves += kernels.enter_element(e, self._floats.buffer, self._floats.layout,
+                                                     self._integers.buffer, self._integers.layout)
+        first, second = self._element_slots
         element.first_columns, element.second_columns = self._node_columns[first], self._node_columns[second]
-        kernels.element_setup(e, lay.x, lay.stagger, self.shape.displacement, element.first_columns,
-                              self._node_windows[first], element.second_columns, self._node_windows[second],
-                              st.dropper_top, st.dropper_bottom, element.dofs, element.geometry, element.window,
-                              element.dropper_coupling, element.self_block)
         element.bounds = (float(lay.x[e]), float(lay.x[e + 1]))
-        self._element_slots[:] = first, second
         return element
-
-    def _slot(self, node: int) -> int:
-        """The slot of ``self._node_columns`` holding K_eff⁻¹ e for the contact wire's vertical
-        displacement and slope at ``node``, solved into the oldest slot if not held."""
-        slot = self._slot_of_node.get(node)
-        if slot is not None:
-            self._slot_of_node.move_to_end(node)
-            return slot
-        if len(self._slot_of_node) < NODES_KEPT:
-            slot = len(self._slot_of_node)
-        else:
-            _, slot = self._slot_of_node.popitem(last=False)
-        lay, columns, window = self.structure.layout, self._node_columns[slot], self._node_windows[slot]
-        columns[:, window[0]:window[1]] = 0.0
-        column_window = np.empty(2, np.int64)
-        for k, component in enumerate((CONTACT_W, CONTACT_WSLOPE)):
-            self._local_solve((lay.dof(node, component),), (1.0,), columns[k], column_window)
-            window[:] = column_window if k == 0 else (min(window[0], column_window[0]),
-                                                      max(window[1], column_window[1]))
-        self._slot_of_node[node] = slot
-        return slot
 
     def _local_solve(self, dofs, values, out: np.ndarray, window: np.ndarray) -> None:
         """K_eff⁻¹ b for the load b of ``values`` at ``dofs`` (all in one block) into ``out``, which

@@ -6,6 +6,8 @@
 - ``resolve_contact``, ``add_response`` and ``element_setup``: the active-set resolution of slack
   droppers and contact on the reduced system (described in :mod:`catenary_fmu.dynamics`), the
   responses added over the windows where they are not zero;
+- ``enter_element``: the switch to a new contact element in one call (its nodes' slots, the
+  local solves of a new node's columns, ``element_setup``) on the same packed buffers;
 - ``step``: prediction, right-hand side, the block-tridiagonal solve
   (:mod:`catenary_fmu.blocksolve`), the active set, its response, the correction
   and the outputs at the contact point, into buffers the caller owns, packed in two
@@ -23,7 +25,7 @@ from enum import IntEnum, auto
 import numpy as np
 from numba import njit
 
-from .blocksolve import backward_into, forward_into
+from .blocksolve import BLOCK, backward_into, forward_into, solve_local_into
 from .chains import PAD, accumulate, clear_ends, spread_pair
 from .geometry import CONTACT_V, CONTACT_W, CONTACT_WSLOPE, DOFS_PER_NODE
 from .packing import blocks, cube, matrix, vector
@@ -343,6 +345,9 @@ class Floats(IntEnum):
     ELEMENT_GEOMETRY = auto()  # the contact element's, see step
     ELEMENT_DROPPER_COUPLING = auto()
     ELEMENT_SELF_BLOCK = auto()
+    STAGGER = auto()        # the contact wire's stagger at every node
+    STATIC_SHAPE = auto()   # the static displacement without pantograph
+    UNIT_LOAD = auto()      # work space of enter_element's local solves: zero between them
 
 
 class Integers(IntEnum):
@@ -363,6 +368,9 @@ class Integers(IntEnum):
     ELEMENT_DOFS = auto()   # the contact element's unknowns, see step
     ELEMENT_WINDOW = auto()
     ELEMENT_SLOTS = auto()  # its two nodes' slots of Floats.NODE_COLUMNS
+    NODE_WINDOWS = auto()   # (slots, 2): where each slot's two columns may be non-zero, [start, end)
+    SLOT_NODES = auto()     # the node whose columns each slot holds (−1: none yet)
+    SLOT_USES = auto()      # when each slot was last asked for (a count: the least is evicted first)
 
 
 @njit(cache=True, boundscheck=False)
@@ -455,3 +463,83 @@ def step(d, v, a, contact_force, contact_x, predict, ns, x_contact, head_free, h
     result[4] = result[1] - static
     result[5] = (1.0 - xi) * element_geometry[2] + xi * element_geometry[3] + lateral
     return ns
+
+
+@njit(cache=True, boundscheck=False)
+def enter_element(e, floats, float_layout, integers, integer_layout):  # pragma: no cover - compiled
+    """Make contact-wire element e the contact element of :func:`step` (its fields ``ELEMENT_*``),
+    on the packed buffers of :func:`step`; returns the number of local solves it made.
+
+    Each of the element's two nodes, first then second, gets a slot of ``Floats.NODE_COLUMNS``
+    (:func:`_slot_of`: the one holding its columns, else the least recently asked for); a slot
+    not holding them is cleared over its old window and gets them, K_eff⁻¹ e for the node's w
+    and w' (:func:`blocksolve.solve_local_into`, with ``Floats.UNIT_LOAD`` as the load), their
+    two windows' union in ``Integers.NODE_WINDOWS``. Then :func:`element_setup`.
+    """
+    lower, diag_inv = blocks(floats, float_layout, Floats.LOWER), blocks(floats, float_layout, Floats.DIAG_INV)
+    upper, lower_cross = blocks(floats, float_layout, Floats.UPPER), blocks(floats, float_layout, Floats.LOWER_CROSS)
+    diag_inv_cross = blocks(floats, float_layout, Floats.DIAG_INV_CROSS)
+    upper_cross = blocks(floats, float_layout, Floats.UPPER_CROSS)
+    cross = vector(integers, integer_layout, Integers.CROSS)
+    node_columns = cube(floats, float_layout, Floats.NODE_COLUMNS)
+    node_windows = matrix(integers, integer_layout, Integers.NODE_WINDOWS)
+    slot_nodes, slot_uses = vector(integers, integer_layout, Integers.SLOT_NODES), vector(integers, integer_layout,
+                                                                                         Integers.SLOT_USES)
+    unit, slots = vector(floats, float_layout, Floats.UNIT_LOAD), vector(integers, integer_layout,
+                                                                        Integers.ELEMENT_SLOTS)
+    solves = 0
+    for k in range(2):
+        node = e + k
+        slot = _slot_of(node, slot_nodes, slot_uses)
+        if slot < 0:  # not held: solved into the slot returned, as −1 − slot
+            slot = -1 - slot
+            columns, window = node_columns[slot], node_windows[slot]
+            columns[:, window[0]:window[1]] = 0.0
+            start = end = 0
+            for c, component in enumerate((CONTACT_W, CONTACT_WSLOPE)):
+                dof = DOFS_PER_NODE * node + component
+                unit[dof] = 1.0
+                solve_local_into(lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross, unit,
+                                 dof // BLOCK, dof // BLOCK, columns[c], window)
+                unit[dof] = 0.0
+                if c == 0:
+                    start, end = window[0], window[1]
+            window[0], window[1] = min(start, window[0]), max(end, window[1])
+            solves += 2
+        slots[k] = slot
+    first, second = slots[0], slots[1]
+    element_setup(e, vector(floats, float_layout, Floats.NODE_X), vector(floats, float_layout, Floats.STAGGER),
+                  vector(floats, float_layout, Floats.STATIC_SHAPE), node_columns[first], node_windows[first],
+                  node_columns[second], node_windows[second], vector(integers, integer_layout, Integers.TOP),
+                  vector(integers, integer_layout, Integers.BOTTOM), vector(integers, integer_layout,
+                                                                            Integers.ELEMENT_DOFS),
+                  vector(floats, float_layout, Floats.ELEMENT_GEOMETRY),
+                  vector(integers, integer_layout, Integers.ELEMENT_WINDOW),
+                  matrix(floats, float_layout, Floats.ELEMENT_DROPPER_COUPLING),
+                  matrix(floats, float_layout, Floats.ELEMENT_SELF_BLOCK))
+    return solves
+
+
+@njit(cache=True, boundscheck=False)
+def _slot_of(node, slot_nodes, slot_uses):  # pragma: no cover - compiled
+    """The slot holding ``node``'s columns, or −1 − the slot to solve them into (the first never
+    used, else the least recently asked for); either way marked as the latest asked for."""
+    latest = 0
+    for s in range(slot_nodes.size):
+        latest = max(latest, slot_uses[s])
+    for s in range(slot_nodes.size):
+        if slot_nodes[s] == node:
+            slot_uses[s] = latest + 1
+            return s
+    chosen = -1
+    for s in range(slot_nodes.size):
+        if slot_nodes[s] < 0:
+            chosen = s
+            break
+    if chosen < 0:
+        chosen = 0
+        for s in range(1, slot_nodes.size):
+            if slot_uses[s] < slot_uses[chosen]:
+                chosen = s
+    slot_nodes[chosen], slot_uses[chosen] = node, latest + 1
+    return -1 - chosen
