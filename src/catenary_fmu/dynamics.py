@@ -83,11 +83,21 @@ class _ContactElement:
     bounds: tuple[float, float]  # (x₀, x₁) of the element
     dofs: np.ndarray          # (w₀, w₀', w₁, w₁') of the contact wire, then its (v₀, v₀', v₁, v₁')
     geometry: np.ndarray      # (x₀, length, stagger₀, stagger₁, static shape at the four w unknowns)
-    first_columns: np.ndarray   # K_eff⁻¹ e_k for the first node's w, w', (2, n), zero outside ``window``
-    second_columns: np.ndarray  # the same for the second node
-    window: np.ndarray        # entries where the four columns may be non-zero, [start, end)
+    node_columns: np.ndarray  # the kept nodes' columns, a slot each (kernels.Floats.NODE_COLUMNS)
+    slots: np.ndarray         # the slots of the element's first and second node
+    window: np.ndarray        # entries where its four columns may be non-zero, [start, end)
     dropper_coupling: np.ndarray  # b_j · K_eff⁻¹ e_k, (4, n_droppers)
     self_block: np.ndarray    # e_l · K_eff⁻¹ e_k, (4, 4)
+
+    @property
+    def first_columns(self) -> np.ndarray:
+        """K_eff⁻¹ e_k for the first node's w, w', (2, n), zero outside ``window``."""
+        return self.node_columns[self.slots[0]]
+
+    @property
+    def second_columns(self) -> np.ndarray:
+        """The same for the second node."""
+        return self.node_columns[self.slots[1]]
 
 
 NODES_KEPT = 4  # contact-wire nodes whose columns are kept (the element's two, and the two before)
@@ -160,12 +170,9 @@ class CatenaryDynamics:
         self._scratch, self._new_slack = floats[F.SCRATCH], integers[I.NEW_SLACK]
         self._slack, self._correction = integers[I.SLACK], floats[F.CORRECTION]
         self._shape, self._result = floats[F.SHAPE], floats[F.RESULT]
-        # Columns of the last NODES_KEPT contact-wire nodes, a slot of _node_columns each (kernels.enter_element).
-        self._node_columns, self._element_slots = floats[F.NODE_COLUMNS], integers[I.ELEMENT_SLOTS]
         self._element = _ContactElement(  # none yet: bounds that hold no position
             bounds=(np.inf, -np.inf), dofs=integers[I.ELEMENT_DOFS], geometry=floats[F.ELEMENT_GEOMETRY],
-            first_columns=self._node_columns[0], second_columns=self._node_columns[1],
-            window=integers[I.ELEMENT_WINDOW], dropper_coupling=floats[F.ELEMENT_DROPPER_COUPLING],
+            node_columns=floats[F.NODE_COLUMNS], slots=integers[I.ELEMENT_SLOTS], window=integers[I.ELEMENT_WINDOW], dropper_coupling=floats[F.ELEMENT_DROPPER_COUPLING],
             self_block=floats[F.ELEMENT_SELF_BLOCK])
         self._last_prediction = None
 
@@ -206,13 +213,10 @@ class CatenaryDynamics:
         element = self._element
         if element.bounds[0] <= x_track <= element.bounds[1]:
             return element
-        lay = self.structure.layout
-        e, _ = lay.element_at(x_track)
-        self.n_local_solves += kernels.enter_element(e, self._floats.buffer, self._floats.layout,
+        x0, x1, local_solves = kernels.enter_element(x_track, self._floats.buffer, self._floats.layout,
                                                      self._integers.buffer, self._integers.layout)
-        first, second = self._element_slots
-        element.first_columns, element.second_columns = self._node_columns[first], self._node_columns[second]
-        element.bounds = (float(lay.x[e]), float(lay.x[e + 1]))
+        element.bounds = (x0, x1)
+        self.n_local_solves += local_solves
         return element
 
     def _local_solve(self, dofs, values, out: np.ndarray, window: np.ndarray) -> None:

@@ -290,6 +290,13 @@ def _column_couplings(columns, window, top, bottom, dofs, row, dropper_coupling,
 
 
 @njit(cache=True, boundscheck=False)
+def element_of(node_x, x_track):  # pragma: no cover - compiled
+    """The element under ``x_track`` (as :meth:`catenary_fmu.geometry.Layout.element_at`: the
+    first or last beyond the line's ends)."""
+    return min(max(np.searchsorted(node_x, x_track, side="right") - 1, 0), node_x.size - 2)
+
+
+@njit(cache=True, boundscheck=False)
 def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force, contact_x, shape,
                 out):  # pragma: no cover - compiled
     """The load at the step start (for α_f ≠ 0): ``load`` plus the slack droppers' corrections and
@@ -300,8 +307,7 @@ def _start_load(load, node_x, ns, slack, correction, top, bottom, contact_force,
     for p in range(ns):
         out[top[slack[p]]] += -correction[p]
     if contact_force != 0.0:
-        last = node_x.size - 2
-        e = min(max(np.searchsorted(node_x, contact_x, side="right") - 1, 0), last)
+        e = element_of(node_x, contact_x)
         length = node_x[e + 1] - node_x[e]
         hermite_into((contact_x - node_x[e]) / length, length, shape)
         first, second = DOFS_PER_NODE * e, DOFS_PER_NODE * (e + 1)
@@ -466,9 +472,10 @@ def step(d, v, a, contact_force, contact_x, predict, ns, x_contact, head_free, h
 
 
 @njit(cache=True, boundscheck=False)
-def enter_element(e, floats, float_layout, integers, integer_layout):  # pragma: no cover - compiled
-    """Make contact-wire element e the contact element of :func:`step` (its fields ``ELEMENT_*``),
-    on the packed buffers of :func:`step`; returns the number of local solves it made.
+def enter_element(x_track, floats, float_layout, integers, integer_layout):  # pragma: no cover - compiled
+    """Make the contact-wire element e under ``x_track`` (:func:`element_of`) the contact element
+    of :func:`step` (its fields ``ELEMENT_*``), on the packed buffers of :func:`step`; returns its
+    bounds (x_e, x_{e+1}) and the number of local solves made.
 
     Each of the element's two nodes, first then second, gets a slot of ``Floats.NODE_COLUMNS``
     (:func:`_slot_of`: the one holding its columns, else the least recently asked for); a slot
@@ -487,6 +494,8 @@ def enter_element(e, floats, float_layout, integers, integer_layout):  # pragma:
                                                                                          Integers.SLOT_USES)
     unit, slots = vector(floats, float_layout, Floats.UNIT_LOAD), vector(integers, integer_layout,
                                                                         Integers.ELEMENT_SLOTS)
+    node_x = vector(floats, float_layout, Floats.NODE_X)
+    e = element_of(node_x, x_track)
     solves = 0
     for k in range(2):
         node = e + k
@@ -508,7 +517,7 @@ def enter_element(e, floats, float_layout, integers, integer_layout):  # pragma:
             solves += 2
         slots[k] = slot
     first, second = slots[0], slots[1]
-    element_setup(e, vector(floats, float_layout, Floats.NODE_X), vector(floats, float_layout, Floats.STAGGER),
+    element_setup(e, node_x, vector(floats, float_layout, Floats.STAGGER),
                   vector(floats, float_layout, Floats.STATIC_SHAPE), node_columns[first], node_windows[first],
                   node_columns[second], node_windows[second], vector(integers, integer_layout, Integers.TOP),
                   vector(integers, integer_layout, Integers.BOTTOM), vector(integers, integer_layout,
@@ -517,7 +526,7 @@ def enter_element(e, floats, float_layout, integers, integer_layout):  # pragma:
                   vector(integers, integer_layout, Integers.ELEMENT_WINDOW),
                   matrix(floats, float_layout, Floats.ELEMENT_DROPPER_COUPLING),
                   matrix(floats, float_layout, Floats.ELEMENT_SELF_BLOCK))
-    return solves
+    return node_x[e], node_x[e + 1], solves
 
 
 @njit(cache=True, boundscheck=False)
