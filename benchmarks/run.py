@@ -318,7 +318,9 @@ def measure_split(catenary):
 
     Two states stepped in turns, so that every step predicts anew (a state stepped twice in
     a row reuses its prediction: the repeated step, measured apart)."""
+    import itertools
     from catenary_fmu.blocksolve import solve_into, solve_local_into
+    from catenary_fmu.dynamics import CatenaryDynamics
     from catenary_fmu.geometry import CONTACT_W
     lay = catenary.structure.layout
     x_start = float(lay.x[lay.support_nodes[4]])
@@ -366,6 +368,11 @@ def measure_split(catenary):
 
     v1, a1 = np.empty_like(d1), np.empty_like(d1)
     lay = st.layout
+    # A second stepper enters the line's elements one after the other, as a run does (a new node,
+    # two local solves, at each), so that the first keeps its element for the parts above.
+    mover = CatenaryDynamics(st, c.shape, c.scheme, c.contact_stiffness, c.max_active_set_iterations)
+    entered = itertools.cycle([(lay.x[e] + lay.x[e + 1]) / 2
+                               for e in range(int(lay.support_nodes[1]), int(lay.support_nodes[-2]))])
     node = int(np.searchsorted(lay.x, step_inputs[0]))
     unit, column, window = np.zeros(st.n_dofs), np.zeros(st.n_dofs), np.empty(2, np.int64)
     unit[lay.dof(node, CONTACT_W)] = 1.0
@@ -381,6 +388,7 @@ def measure_split(catenary):
         "step repeated at frozen time": lambda: catenary.step(state, *step_inputs),
         "local solve of a contact column": lambda: solve_local_into(*c.factor.factors, unit, node, node, column,
                                                                     window),
+        "switch to a new contact element (per switch)": lambda: mover._contact_element(next(entered)),
         WHOLE_SOLVE: lambda rhs=representative_rhs(c): c.factor.solve(rhs),
     }
     return interleaved_medians(parts)
@@ -418,11 +426,19 @@ def print_split(split, run):
     rows = [(label, f"{t * 1e6:8.1f} us   {t / whole:5.0%}") for label, t in split.items()]
     rows.insert(6, ("Python around it (step - compiled)", f"{(whole - compiled) * 1e6:8.1f} us   "
                                                           f"{(whole - compiled) / whole:5.0%}"))
+    switches = run["local_solves_per_step"] / 2  # (a switch to the next element solves one new node's two columns)
+    switch_label = "switch to a new contact element (per switch)"
+    switch = split[switch_label]
+    rows.insert([label for label, _ in rows].index(switch_label) + 1,
+                ("  in the run, a step", f"{switches * switch * 1e6:8.1f} us   {switches * switch / whole:5.0%}   "
+                                         f"({switches:.3f} switches a step: section 1's local solves / 2)"))
     solve = split[WHOLE_SOLVE]  # (measured in turns with the step, as section 2's solve)
     ratio = whole / (run["solves_per_step"] * solve)
     rows.append(("catenary step / (solves per step x solve)",
                  f"{ratio:8.2f}     ({run['solves_per_step']:.3f} x {solve * 1e6:.1f} us; aim <= "
                  f"{STEP_AIM}: {'reached' if ratio <= STEP_AIM else 'not reached'})"))
+    rows.append(("section 1's catenary step in the run / it", f"{run['catenary_in_run_s'] / whole:8.3f}     (its "
+                                                               f"switches and slack droppers, and the cache)"))
     rows.append(("the run's step / catenary step", f"{run['us_per_step'] / (whole * 1e6):8.2f}     (the rest: "
                                                      f"pantograph, recording, the loop)"))
     table(rows)
