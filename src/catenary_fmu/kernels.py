@@ -379,6 +379,15 @@ class Integers(IntEnum):
     SLOT_USES = auto()      # when each slot was last asked for (a count: the least is evicted first)
 
 
+@njit(cache=True, inline="always")
+def _factors(floats, float_layout, integers, integer_layout):  # pragma: no cover - compiled
+    """The factors of K_eff in the packed buffers, as :meth:`blocksolve.BlockTridiagonal.factors` gives them."""
+    return (blocks(floats, float_layout, Floats.LOWER), blocks(floats, float_layout, Floats.DIAG_INV),
+            blocks(floats, float_layout, Floats.UPPER), blocks(floats, float_layout, Floats.LOWER_CROSS),
+            blocks(floats, float_layout, Floats.DIAG_INV_CROSS), blocks(floats, float_layout, Floats.UPPER_CROSS),
+            vector(integers, integer_layout, Integers.CROSS))
+
+
 @njit(cache=True, boundscheck=False)
 def step(d, v, a, contact_force, contact_x, predict, ns, x_contact, head_free, head_compliance, floats, float_layout,
          integers, integer_layout, d1, v1, a1):  # pragma: no cover - compiled
@@ -413,11 +422,8 @@ def step(d, v, a, contact_force, contact_x, predict, ns, x_contact, head_free, h
                  vector(integers, integer_layout, Integers.STIFFNESS_COLS),
                  vector(floats, float_layout, Floats.STIFFNESS_VALUES))
     node_x = vector(floats, float_layout, Floats.NODE_X)
-    lower, diag_inv = blocks(floats, float_layout, Floats.LOWER), blocks(floats, float_layout, Floats.DIAG_INV)
-    upper, lower_cross = blocks(floats, float_layout, Floats.UPPER), blocks(floats, float_layout, Floats.LOWER_CROSS)
-    diag_inv_cross = blocks(floats, float_layout, Floats.DIAG_INV_CROSS)
-    upper_cross = blocks(floats, float_layout, Floats.UPPER_CROSS)
-    cross = vector(integers, integer_layout, Integers.CROSS)
+    lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross = _factors(floats, float_layout, integers,
+                                                                                       integer_layout)
     settings = vector(integers, integer_layout, Integers.SETTINGS)
     droppers_linear, max_iterations = settings[0] != 0, settings[1]
     top, bottom = vector(integers, integer_layout, Integers.TOP), vector(integers, integer_layout, Integers.BOTTOM)
@@ -483,11 +489,8 @@ def enter_element(x_track, floats, float_layout, integers, integer_layout):  # p
     and w' (:func:`blocksolve.solve_local_into`, with ``Floats.UNIT_LOAD`` as the load), their
     two windows' union in ``Integers.NODE_WINDOWS``. Then :func:`element_setup`.
     """
-    lower, diag_inv = blocks(floats, float_layout, Floats.LOWER), blocks(floats, float_layout, Floats.DIAG_INV)
-    upper, lower_cross = blocks(floats, float_layout, Floats.UPPER), blocks(floats, float_layout, Floats.LOWER_CROSS)
-    diag_inv_cross = blocks(floats, float_layout, Floats.DIAG_INV_CROSS)
-    upper_cross = blocks(floats, float_layout, Floats.UPPER_CROSS)
-    cross = vector(integers, integer_layout, Integers.CROSS)
+    lower, diag_inv, upper, lower_cross, diag_inv_cross, upper_cross, cross = _factors(floats, float_layout, integers,
+                                                                                       integer_layout)
     node_columns = cube(floats, float_layout, Floats.NODE_COLUMNS)
     node_windows = matrix(integers, integer_layout, Integers.NODE_WINDOWS)
     slot_nodes, slot_uses = vector(integers, integer_layout, Integers.SLOT_NODES), vector(integers, integer_layout,
