@@ -22,7 +22,7 @@ Sections:
 3. Why numba: the block-tridiagonal solve against LAPACK's banded Cholesky
    solve (``dpbtrs``) of the same effective matrix, and the compiled product of
    the mass matrix in chain storage against scipy's CSR product.
-4. Peak memory (max RSS) of one full 250 km/h run in a child process.
+4. Peak memory (the child's own VmHWM) of one full 250 km/h run in a child process.
    Hard target: below 400 MiB.
 5. The same run co-simulated: ``scenarios/en50318_250kmh.ssd`` through the
    FMUs (``fmus/``, built by ``make fmus``) and the master, in turns with the
@@ -69,7 +69,6 @@ SINGLE_THREAD = {name: "1" for name in
 os.environ.update(SINGLE_THREAD)
 
 import platform  # noqa: E402
-import resource  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -526,18 +525,36 @@ def print_comparisons(solvers, products):
 
 # -- 4. peak memory ----------------------------------------------------------------------------
 
+def own_peak_kib() -> int:
+    """This process's peak resident memory since it started its program [KiB]: ``VmHWM`` of
+    /proc/self/status. Not ``ru_maxrss``: Linux carries the parent's peak over fork and exec
+    into it, so a child of the bench counted the bench's own size (473 MiB once, after the
+    bench had compiled kernels, for a run of 311 MiB)."""
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    raise RuntimeError("no VmHWM in /proc/self/status (the memory sections need Linux)")
+
+
+def child_peak_mib(flag: str) -> float:
+    """Run this file with ``flag`` in a child process; the peak it prints (``own_peak_kib``) [MiB]."""
+    child = subprocess.run([sys.executable, os.path.abspath(__file__), flag],
+                           env={**os.environ, **SINGLE_THREAD}, check=True, capture_output=True, text=True)
+    return int(child.stdout.split()[-1]) / 1024.0
+
+
 def child_full_run():
     simulate(catenary_defaults(), pantograph_parameters())
+    print(own_peak_kib())
 
 
 def measure_peak_memory():
-    subprocess.run([sys.executable, os.path.abspath(__file__), CHILD_FLAG],
-                   env={**os.environ, **SINGLE_THREAD}, check=True)
-    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0  # kB on Linux
+    return child_peak_mib(CHILD_FLAG)
 
 
 def print_peak_memory(peak_mib):
-    section(f"4. Peak memory of one full {SPEED_KMH:g} km/h run, 10 spans (child process, max RSS)")
+    section(f"4. Peak memory of one full {SPEED_KMH:g} km/h run, 10 spans (child process, its own peak RSS)")
     table([("peak RSS", f"{peak_mib:8.0f} MiB   target < {PEAK_TARGET_MIB:.0f} MiB: "
                         f"{'PASS' if peak_mib < PEAK_TARGET_MIB else 'FAIL'}")])
 
@@ -774,18 +791,15 @@ def measure_scale():
 
 
 def child_scale_run():
-    """The 80-span line built and stepped; prints its own peak RSS [kB] (the parent's count of its
-    children's peak is the largest of all of them)."""
+    """The 80-span line built and stepped; prints its own peak RSS [KiB]."""
     catenary = scale_catenary(SCALE_SPANS[-1])
     lay = catenary.structure.layout
     pantograph_steps(catenary, SCALE_SPEED_KMH, float(lay.x[lay.support_nodes[2]]), 5 * SCALE_STEPS)
-    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+    print(own_peak_kib())
 
 
 def measure_scale_memory():
-    child = subprocess.run([sys.executable, os.path.abspath(__file__), SCALE_CHILD_FLAG],
-                           env={**os.environ, **SINGLE_THREAD}, check=True, capture_output=True, text=True)
-    return int(child.stdout.split()[-1]) / 1024.0  # kB on Linux
+    return child_peak_mib(SCALE_CHILD_FLAG)
 
 
 def print_scale(rows, peak_mib):
