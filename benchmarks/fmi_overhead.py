@@ -124,7 +124,7 @@ def counted_run(scenario: Path, stop_time: float | None, **simulate_options) -> 
 
 
 def loop_seconds_per_step(summary) -> float:
-    return (summary.wall_time_s - summary.initialization_time_s) / summary.steps
+    return summary.time_loop_s / summary.steps
 
 
 def measure(scenario: Path | None = None) -> dict:

@@ -586,7 +586,7 @@ def measure_cosim():
         summary = master.simulate(SCENARIO)
         pairs.append({"standalone_s": standalone_whole, "standalone_loop_s": standalone.wall_time_s,
                       "cosim_s": summary.wall_time_s,
-                      "cosim_loop_s": summary.wall_time_s - summary.initialization_time_s,
+                      "cosim_loop_s": summary.time_loop_s,
                       "steps": summary.steps, "standalone_steps": standalone.steps,
                       "iterations_mean": summary.iterations_per_step_mean,
                       "iterations_max": summary.iterations_per_step_max, "rejected": summary.rejected_steps,
@@ -739,7 +739,7 @@ def print_multibody_model(m, run):
 def measure_multibody_scenario():
     import master
     summary = master.simulate(MULTIBODY_SCENARIO)
-    return {"wall_s": summary.wall_time_s, "loop_s": summary.wall_time_s - summary.initialization_time_s,
+    return {"wall_s": summary.wall_time_s, "loop_s": summary.time_loop_s,
             "simulated_s": summary.end_time - summary.start_time, "steps": summary.steps,
             "iterations_mean": summary.iterations_per_step_mean}
 

@@ -446,6 +446,8 @@ def test_summary_and_progress(oscillator):
     assert d["iterations_per_step"]["max"] >= d["iterations_per_step"]["mean"] > 1
     assert d["iterations"] == pytest.approx(d["iterations_per_step"]["mean"] * 50)
     assert d["wall_time_s"] > 0 and d["algorithm"] == "iterated"
+    assert 0 < d["initialization_time_s"] and 0 < d["time_loop_s"]
+    assert d["initialization_time_s"] + d["time_loop_s"] < d["wall_time_s"]  # and then the termination
     assert len(calls) == 50 and calls[-1] == (0.5, 0.5)
     assert all(b[0] > a[0] for a, b in zip(calls, calls[1:]))
 

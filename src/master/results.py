@@ -39,6 +39,7 @@ class Summary:
     rows: int = 0
     wall_time_s: float = 0.0
     initialization_time_s: float = 0.0   # of wall_time_s: up to the first step (loading, instantiating, initializing)
+    time_loop_s: float = 0.0             # of wall_time_s: the steps (the rest: terminating, freeing, collecting)
     error: str | None = None
     results: Any = field(default=None, repr=False, compare=False)  # the MemorySink, if default
 

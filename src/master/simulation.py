@@ -98,8 +98,12 @@ def _simulate(scenario: Scenario, stop_time, start_time, parameter_overrides, se
         sink_obj.write(recorder.row(start))
         summary.rows = 1
         algorithm = make_algorithm(settings, slaves, coupling, order)
-        summary.initialization_time_s = _time.perf_counter() - wall
-        iterate_steps(algorithm, settings, start, stop, accepted, rejected)
+        loop_start = _time.perf_counter()
+        summary.initialization_time_s = loop_start - wall
+        try:
+            iterate_steps(algorithm, settings, start, stop, accepted, rejected)
+        finally:
+            summary.time_loop_s = _time.perf_counter() - loop_start
         summary.complete = True
         return summary
     except BaseException as err:
