@@ -525,20 +525,8 @@ def print_comparisons(solvers, products):
 
 # -- 4. peak memory ----------------------------------------------------------------------------
 
-def own_peak_kib() -> int:
-    """This process's peak resident memory since it started its program [KiB]: ``VmHWM`` of
-    /proc/self/status. Not ``ru_maxrss``: Linux carries the parent's peak over fork and exec
-    into it, so a child of the bench counted the bench's own size (473 MiB once, after the
-    bench had compiled kernels, for a run of 311 MiB)."""
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1])
-    raise RuntimeError("no VmHWM in /proc/self/status (the memory sections need Linux)")
-
-
 def child_peak_mib(flag: str) -> float:
-    """Run this file with ``flag`` in a child process; the peak it prints (``own_peak_kib``) [MiB]."""
+    """Run this file with ``flag`` in a child process: the peak it prints [MiB] (``sweep_throughput.own_peak_kib``)."""
     child = subprocess.run([sys.executable, os.path.abspath(__file__), flag],
                            env={**os.environ, **SINGLE_THREAD}, check=True, capture_output=True, text=True)
     return int(child.stdout.split()[-1]) / 1024.0
@@ -546,7 +534,7 @@ def child_peak_mib(flag: str) -> float:
 
 def child_full_run():
     simulate(catenary_defaults(), pantograph_parameters())
-    print(own_peak_kib())
+    print(sweep_throughput.own_peak_kib())
 
 
 def measure_peak_memory():
@@ -795,7 +783,7 @@ def child_scale_run():
     catenary = scale_catenary(SCALE_SPANS[-1])
     lay = catenary.structure.layout
     pantograph_steps(catenary, SCALE_SPEED_KMH, float(lay.x[lay.support_nodes[2]]), 5 * SCALE_STEPS)
-    print(own_peak_kib())
+    print(sweep_throughput.own_peak_kib())
 
 
 def measure_scale_memory():

@@ -27,12 +27,22 @@ WARM_UP_RUNS = 10
 PER_RUN_GROWTH_KIB = 200
 
 
+def own_peak_kib() -> int:
+    """This process's peak resident memory since it started its program [KiB]: ``VmHWM`` of
+    /proc/self/status. Not ``ru_maxrss``: Linux carries the parent's peak over fork and exec
+    into it, so a child of the bench (``run.py`` sections 4 and 8) counted the bench's own size
+    (473 MiB once, after the bench had compiled kernels, for a run of 311 MiB)."""
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    raise RuntimeError("no VmHWM in /proc/self/status (the memory sections need Linux)")
+
+
 def worker_memory_kib() -> tuple[int, int]:
     """(resident, peak) memory of the process it runs in, KiB."""
-    import resource
-
     resident = int(Path("/proc/self/statm").read_text().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
-    return resident, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return resident, own_peak_kib()
 
 
 def timed_sweep(workers: int, runs: int) -> dict:
