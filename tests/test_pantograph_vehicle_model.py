@@ -200,15 +200,12 @@ def test_the_working_range_moves_with_the_external_loads():
 
 def test_an_initialization_loops_trials_give_a_fresh_models_states_bit_for_bit():
     """A model asked for many initial states (a master's initialization loop: forces inside and outside the
-    working range, loads, times) solves the equilibrium under the force first when the last range it found
-    holds it, and keeps the vehicle at rest for a time: each state is a fresh model's (which finds the
-    range's forces first), bit for bit, and most trials inside the range skip the range's four equilibria."""
+    working range, loads, times) keeps the working ranges it found and the vehicle at rest for a time:
+    each state is a fresh model's, bit for bit."""
     loop = model_with(initial__use_contact_force_input=True)
-    ranges_found = []
-    find_range = loop.working_range_forces
-    loop.working_range_forces = lambda u: ranges_found.append(1) or find_range(u)
     lift = 25.0
-    (top_N, bottom_N), _ = find_range(loop._pantograph_inputs(inputs(0.0, head_force_z_N=lift), 0.0)[0])
+    (top_N, bottom_N), _ = loop.working_range_forces(loop._pantograph_inputs(inputs(0.0, head_force_z_N=lift),
+                                                                             0.0)[0])
     trials = [(0.0, 0.0, 0.0), (151.5, lift, 0.0), (135.0, lift, 0.0), (135.0, lift + 1e-6, 0.0),
               (132.0, lift - 2e-6, 0.0), (top_N + 1e-6, lift, 0.0), (top_N + 1e-3, lift, 0.0),
               (bottom_N - 1e-3, lift, 0.0), (bottom_N + 1e-6, lift, 0.0), (4650.0, lift, 0.0),
@@ -219,7 +216,21 @@ def test_an_initialization_loops_trials_give_a_fresh_models_states_bit_for_bit()
             inputs(force_N, head_force_z_N=load_N), t)
         assert np.array_equal(got.values, fresh.values), (force_N, load_N, t)
         assert (got.beyond_range_m, got.time_s) == (fresh.beyond_range_m, fresh.time_s)
-    assert len(ranges_found) <= len(trials) - 6
+
+
+def test_a_force_beyond_the_range_is_held_at_its_end_where_the_characteristic_has_a_maximum():
+    """With a weak drive the static force rises to a maximum inside the working range (at 5 N/m: 111.40 N
+    at 1.2 m against 111.17 N at its lowest, 1.0 m), so a force above the lowest end's has an equilibrium
+    inside the range although the range does not hold it: it is held at the range's end all the same,
+    after a trial under other loads too (a shortcut that tried the equilibrium under the force first
+    kept it, found in review)."""
+    weak = dict(initial__use_contact_force_input=True, drive__quasi_static_stiffness_N_per_m=5.0)
+    loop = model_with(**weak)
+    loop.initial_state(inputs(106.0), 0.0)
+    got = loop.initial_state(inputs(111.0, head_force_z_N=-0.2), 0.0)
+    fresh = model_with(**weak).initial_state(inputs(111.0, head_force_z_N=-0.2), 0.0)
+    assert np.array_equal(got.values, fresh.values)
+    assert got.beyond_range_m == fresh.beyond_range_m > 0.0
 
 
 def test_the_vehicle_starts_moving_with_the_track_without_an_impact():

@@ -76,9 +76,6 @@ INPUTS = ("contact_force_N", *EXTERNAL_INPUTS, *ELECTROMAGNETIC_INPUTS, *ROLL_IN
 WHEELS = kernel.WHEELS
 RAIL_SLOPE_STEP_M = 1e-3    # central difference of the rail profile (shortest wavelength 3 m: error ~ 1e-7)
 VEHICLE_TOLERANCE_M, VEHICLE_MAX_ITERATIONS = 1e-13, 30     # vehicle.step's defaults
-# An equilibrium this far inside the working range is under a force the range holds by far more than
-# the range's forces are solved to (some 50 N/m x 1e-6 m = 5e-5 N against 1e-12 m of the solver)
-INSIDE_RANGE_M = 1e-6
 
 
 @lru_cache(maxsize=8)
@@ -216,7 +213,6 @@ class PantographVehicleModel:
         self.suspension = np.array(suspension, np.int64)
         self.nominal_height_m = p["drive.nominal_working_height_m"]
         self._range = {}   # external loads -> the static force and stiffness at the ends of the working range
-        self._last_range = None     # the one found last
         self._at_rest = None        # (t, rails, vehicle at rest): _vehicle_at_rest's last
         self._compile_arrays()
 
@@ -312,7 +308,6 @@ class PantographVehicleModel:
             if len(self._range) > 16:   # an initialization loop may try a few loads; keep memory bounded
                 self._range.clear()
             self._range[key] = found
-        self._last_range = found
         return found
 
     def _vehicle_at_rest(self, t: float) -> tuple[np.ndarray | None, VehicleState | None]:
@@ -328,13 +323,6 @@ class PantographVehicleModel:
             self._at_rest = (t, rails, at_rest_on(self.vehicle, rails, time_s=t, rail_velocities_m_per_s=rate))
         return self._at_rest[1], self._at_rest[2]
 
-    def _may_be_held(self, force_N: float) -> bool:
-        """Whether the working range found last (for the loads of an earlier call) holds ``force_N``: a
-        guess (the loads shift the range), which only decides whether ``initial_state`` tries the
-        equilibrium under the force before it finds the range for the loads at hand."""
-        last = self._last_range
-        return last is not None and last[0][0] < force_N < last[0][1]
-
     def _static_equilibrium(self, u: np.ndarray) -> np.ndarray:
         """The pantograph's coordinates at rest under the inputs ``u`` (level base), from its reference pose."""
         s = self.pantograph.system
@@ -343,21 +331,6 @@ class PantographVehicleModel:
         except ConvergenceError as err:
             raise ModelError(f"no static equilibrium of the pantograph under contact_force_N = "
                              f"{float(u[self._contact_input])} N: {err}") from None
-
-    def _equilibrium_inside_range(self, u: np.ndarray) -> np.ndarray | None:
-        """The equilibrium under ``u`` if it stands inside the working range by INSIDE_RANGE_M, else None.
-
-        The static force falls with the working height (the static characteristic), so a contact
-        force that holds the head inside the range lies inside the range's forces for these loads,
-        which ``initial_state`` would have clamped it to: the state is the one it finds through
-        ``working_range_forces``, bit for bit, without the four equilibria at the range's ends."""
-        try:
-            q = self._static_equilibrium(u)
-        except (ModelError, np.linalg.LinAlgError):     # (then again on the way through the range)
-            return None
-        height = self._contact_point(q)[0][1]
-        low, high = self.p["working_range.lowest_m"], self.p["working_range.highest_m"]
-        return q if low + INSIDE_RANGE_M <= height <= high - INSIDE_RANGE_M else None
 
     def _pantograph_inputs(self, inputs, force_N: float):
         """The pantograph's input vector under ``force_N``, and the lateral position and rolling moment."""
@@ -401,14 +374,11 @@ class PantographVehicleModel:
         force = _finite(inputs, "contact_force_N") if self.p["initial.use_contact_force_input"] \
             else self.p["initial.contact_force_N"]
         u, lateral_m, moment_Nm = self._pantograph_inputs(inputs, force)
-        held, beyond_m = force, 0.0
-        q = self._equilibrium_inside_range(u) if self._may_be_held(force) else None
-        if q is None:
-            (top_N, bottom_N), (top_k, bottom_k) = self.working_range_forces(u)
-            held = min(max(force, top_N), bottom_N)
-            beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
-            u[self._contact_input] = held
-            q = self._static_equilibrium(u)
+        (top_N, bottom_N), (top_k, bottom_k) = self.working_range_forces(u)
+        held = min(max(force, top_N), bottom_N)
+        beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
+        u[self._contact_input] = held
+        q = self._static_equilibrium(u)
         rails, vehicle = self._vehicle_at_rest(t)
         pose, velocity = self.base_motion(vehicle)
         height = self._contact_point(q)[0][1]
