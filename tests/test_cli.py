@@ -10,6 +10,7 @@ import pytest
 
 import catenary_fmu
 import pantocat.cli
+import pantocat.validation
 from catenary_fmu.parameters import default_parameters as catenary_defaults
 from pantocat.cli import main, speed_notes
 from pantocat.en50318 import check
@@ -58,7 +59,7 @@ def test_speed_must_be_positive(speed, capsys):
 
 
 def test_a_catenary_too_short_to_evaluate_is_refused_before_running(monkeypatch, capsys):
-    monkeypatch.setattr(pantocat.cli, "validate_en50318", lambda *args, **kwargs: pytest.fail("ran"))
+    monkeypatch.setattr(pantocat.validation, "validate_en50318", lambda *args, **kwargs: pytest.fail("ran"))
     assert main(["validate", "en50318", "--set", "catenary.geometry.n_spans=1"]) == 2
     assert "two spans" in one_line_error(capsys)
 
@@ -126,7 +127,7 @@ def fake_report(passed):
 
 @pytest.mark.parametrize("passed, code", [(True, 0), (False, 1), (None, 1)])
 def test_validate_exit_code_follows_the_verdict(monkeypatch, passed, code, capsys):
-    monkeypatch.setattr(pantocat.cli, "validate_en50318", lambda *args, **kwargs: fake_report(passed))
+    monkeypatch.setattr(pantocat.validation, "validate_en50318", lambda *args, **kwargs: fake_report(passed))
     assert main(["validate", "en50318", "--no-progress"]) == code
 
 
@@ -136,7 +137,7 @@ def test_validate_warns_loudly_above_the_wave_speed_but_runs(monkeypatch, capsys
     def validate(cat, pan, speeds, **kwargs):
         ran_at.extend(speeds)
         return fake_report(True)
-    monkeypatch.setattr(pantocat.cli, "validate_en50318", validate)
+    monkeypatch.setattr(pantocat.validation, "validate_en50318", validate)
     assert main(["validate", "en50318", "--speed", "500", "--no-progress"]) == 0
     assert ran_at == [500.0]
     err = capsys.readouterr().err
@@ -151,7 +152,7 @@ def test_ctrl_c_exits_130_writes_the_finished_runs_and_names_where(monkeypatch, 
         error.report = {**fake_report(True), "runs": [finished], "complete": False,
                         "reason": "interrupted (after 1 of 2 run(s))"}
         raise error
-    monkeypatch.setattr(pantocat.cli, "validate_en50318", interrupted)
+    monkeypatch.setattr(pantocat.validation, "validate_en50318", interrupted)
     report = tmp_path / "report.json"
     assert main(["validate", "en50318", "--no-progress", "--out", str(tmp_path), "--json", str(report)]) == 130
     err = one_line_error(capsys)

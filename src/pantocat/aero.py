@@ -16,19 +16,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from aero_fmu.calibration import StaticContact, calibrate
-from aero_fmu import sensitivity
-from aero_fmu.parameters import default_parameters as aero_defaults
-from aero_fmu.table import build_table, write_table
 from modelkit.parameters import ParameterError, parse_assignment
-from pantograph_fmu.multibody.pantograph import default_parameters as multibody_defaults
 
-PARAMETER_FILES = {"aero": aero_defaults, "multibody": multibody_defaults}
+# The models are imported by the commands that use them: every pantocat command builds this
+# command's parser, and the multibody pantograph and the calibration take ~0.7 s to import.
 
 
 def parameter_sets(assignments) -> tuple:
     """The aerodynamic and multibody parameter sets with the ``--set file.name=value`` overrides."""
-    sets = {prefix: load() for prefix, load in PARAMETER_FILES.items()}
+    from aero_fmu.parameters import default_parameters as aero_defaults
+    from pantograph_fmu.multibody.pantograph import default_parameters as multibody_defaults
+
+    sets = {"aero": aero_defaults(), "multibody": multibody_defaults()}
     for text in assignments:
         try:
             name, value = parse_assignment(text)
@@ -45,6 +44,9 @@ def parameter_sets(assignments) -> tuple:
 
 
 def run_table(args) -> int:
+    from aero_fmu.calibration import StaticContact, calibrate
+    from aero_fmu.table import build_table, write_table
+
     p, multibody = parameter_sets(args.set)
     if not args.out.parent.is_dir():
         raise ParameterError(f"--out {args.out}: the directory {args.out.parent} does not exist")
@@ -60,12 +62,16 @@ def run_table(args) -> int:
 
 
 def run_calibrate(args) -> int:
+    from aero_fmu.calibration import calibrate
+
     p, multibody = parameter_sets(args.set)
     print(calibrate(p, multibody).report())
     return 0
 
 
 def run_sensitivity(args) -> int:
+    from aero_fmu import sensitivity
+
     print(sensitivity.markdown(*sensitivity.run(*parameter_sets(args.set))))
     return 0
 

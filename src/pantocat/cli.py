@@ -33,6 +33,7 @@ import json
 import math
 import os
 import sys
+from importlib import import_module
 from pathlib import Path
 
 import catenary_fmu
@@ -41,15 +42,17 @@ from catenary_fmu.statics import ShapeFindingError
 from master import MasterError, ScenarioError
 from modelkit.parameters import parse_assignment
 
-from . import __version__, aero, pantograph_figures, parameter_sets
+from . import __version__, aero, parameter_sets
 from .cosim import run_scenario
 from .en50318 import analysed_section
 from .interrupts import exit_status, handling_signals, received
 from .parameter_sets import parameters_with_overrides
 from .outputs import OutputFolder
-from .studies import SENSITIVITY, format_markdown, run_variation
 from . import sweep
-from .validation import CASE, format_table, validate_en50318
+
+# The commands' heavier modules (validation, studies, the pantograph's figures, the aerodynamic
+# models) are imported by the commands that use them, so that `pantocat run` steps before
+# scipy.signal, matplotlib and pandas are loaded (1-3 s: see pantocat.cosim).
 
 DEFAULT_SPEEDS_KMH = (250.0, 300.0)
 
@@ -106,6 +109,8 @@ def write_json(path: Path, data) -> None:
 
 
 def run_validate_en50318(args) -> int:
+    from .validation import format_table, validate_en50318
+
     params = parameters_with_overrides(args.set)
     if any(text.partition("=")[0].strip() == "pantograph.run.speed_kmh" for text in args.set):
         raise UsageError("--set pantograph.run.speed_kmh: choose the speed with --speed")
@@ -255,6 +260,7 @@ def print_evaluation(report: dict) -> dict | None:
     """Print a run's EN 50318 evaluation (or why there is none); return it."""
     evaluation = report.get("en50318")
     if evaluation and "statistics" in evaluation:
+        from .validation import CASE, format_table
         print(format_table({"case": CASE, "runs": [{"speed_kmh": report["speed_kmh"], **evaluation}],
                             "pass": evaluation["pass"]}))
     elif evaluation:
@@ -263,6 +269,8 @@ def print_evaluation(report: dict) -> dict | None:
 
 
 def run_study_sensitivity(args) -> int:
+    from .studies import SENSITIVITY, format_markdown, run_variation
+
     parameters_with_overrides(args.set)  # refuse bad overrides before the first run
     for target in (args.json, args.markdown):
         if target is not None:
@@ -438,12 +446,12 @@ def build_parser() -> argparse.ArgumentParser:
         "identify", help="head receptance and modes at the nominal height; equivalent lumped parameters")
     identify.add_argument("--json", type=Path, metavar="FILE", help="write the results as JSON")
     identify.add_argument("--out-dir", type=Path, metavar="DIR", help="write the figure here (created if missing)")
-    for sub, run in ((draw, pantograph_figures.run_draw), (characteristic, pantograph_figures.run_characteristic),
-                     (identify, pantograph_figures.run_identify)):
+    for sub, run in ((draw, "run_draw"), (characteristic, "run_characteristic"), (identify, "run_identify")):
         sub.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                          help="override a parameter of src/pantograph_fmu/multibody_parameters.toml, "
                               "e.g. friction.enabled=false (repeatable)")
-        sub.set_defaults(handler=lambda args, run=run: run(args) or EXIT_DONE)
+        sub.set_defaults(handler=lambda args, run=run: getattr(import_module("pantocat.pantograph_figures"), run)(args)
+                         or EXIT_DONE)
 
     def add_scenario_study(sub, what: str):
         sub.add_argument("scenario", type=Path, metavar="SCENARIO", help="the SSP scenario (.ssd)")

@@ -7,22 +7,28 @@ the same catenary-side interface) is a pantograph–catenary run, finds
 them by their FMU model identifiers (not by the names a scenario gives them)
 and evaluates the recorded contact force and support uplift as
 :mod:`pantocat.en50318` does for the standalone solver.
+
+pandas, scipy.signal and matplotlib are imported where the results are read, filtered and
+drawn, after the run: their imports take 1-3 s, which ``pantocat run`` would otherwise spend
+before its first step.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-import pandas as pd
 
 import master
 
 from .en50318 import SECTION_SLACK_M, analysed_section, verdicts
 from .parameter_sets import speed_notes, validity_warnings
 from .outputs import OutputFolder
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 # The pantograph FMUs a pantograph–catenary run may have: the EN 50318 one, the multibody one.
 CATENARY_MODEL, PANTOGRAPH_MODELS = "Catenary", ("Pantograph", "PantographVehicle")
@@ -68,6 +74,7 @@ def evaluation_input(scenario, results_csv: Path, overrides: dict) -> CosimResul
     n_spans = int(parameter_value(scenario, catenary, "geometry.n_spans", overrides))
     span = float(parameter_value(scenario, catenary, "geometry.span_length_m", overrides))
     h = scenario.settings.step_size
+    import pandas as pd  # (here, after the run: see the module's docstring)
     raw = pd.read_csv(results_csv)
     columns = {"position_m": f"{pantograph.name}.pantograph_position_m",
                "contact_force_N": f"{catenary.name}.contact_force_N"}
@@ -165,6 +172,7 @@ def result_warnings(scenario, results_csv: Path, overrides: dict) -> list[str]:
     if catenary is None:
         return []
     column = f"{catenary.name}.uplift_m"
+    import pandas as pd  # (here, after the run: see the module's docstring)
     uplift = pd.read_csv(results_csv, usecols=lambda name: name == column)
     if column not in uplift:
         return []

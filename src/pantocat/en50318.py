@@ -19,7 +19,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from scipy import signal
 
 CUTOFF_HZ = 20.0
 FILTER_ORDER = 4
@@ -80,6 +79,8 @@ def lowpass(force, time_step_s: float, cutoff_hz: float = CUTOFF_HZ) -> np.ndarr
     if not 0.0 < cutoff_hz < sampling_hz / 2.0:
         raise ValueError(f"cut-off {cutoff_hz} Hz must lie between 0 and the Nyquist frequency "
                          f"{sampling_hz / 2.0:g} Hz of a {time_step_s} s time step")
+    from scipy import signal  # (here: its import takes 0.4-1.4 s, which `pantocat run` would pay before stepping)
+
     sos = signal.butter(FILTER_ORDER, cutoff_hz, btype="lowpass", fs=sampling_hz, output="sos")
     return signal.sosfiltfilt(sos, np.asarray(force, dtype=float))
 
