@@ -323,15 +323,6 @@ class PantographVehicleModel:
             self._at_rest = (t, rails, at_rest_on(self.vehicle, rails, time_s=t, rail_velocities_m_per_s=rate))
         return self._at_rest[1], self._at_rest[2]
 
-    def _static_equilibrium(self, u: np.ndarray) -> np.ndarray:
-        """The pantograph's coordinates at rest under the inputs ``u`` (level base), from its reference pose."""
-        s = self.pantograph.system
-        try:
-            return static_equilibrium(s, s.reference_q, u)[0]
-        except ConvergenceError as err:
-            raise ModelError(f"no static equilibrium of the pantograph under contact_force_N = "
-                             f"{float(u[self._contact_input])} N: {err}") from None
-
     def _pantograph_inputs(self, inputs, force_N: float):
         """The pantograph's input vector under ``force_N``, and the lateral position and rolling moment."""
         *loads, lateral_m, moment_Nm = _finite_values(inputs, (*LOAD_INPUTS, *ROLL_INPUTS))
@@ -378,9 +369,14 @@ class PantographVehicleModel:
         held = min(max(force, top_N), bottom_N)
         beyond_m = (held - force) / (top_k if force < top_N else bottom_k) if held != force else 0.0
         u[self._contact_input] = held
-        q = self._static_equilibrium(u)
         rails, vehicle = self._vehicle_at_rest(t)
         pose, velocity = self.base_motion(vehicle)
+        s = self.pantograph.system
+        try:
+            q, _ = static_equilibrium(s, s.reference_q, u)
+        except ConvergenceError as err:
+            raise ModelError(f"no static equilibrium of the pantograph under contact_force_N = {held} N: {err}") \
+                from None
         height = self._contact_point(q)[0][1]
         low, high = self.p["working_range.lowest_m"], self.p["working_range.highest_m"]
         if not low - 1e-9 <= height <= high + 1e-9:
