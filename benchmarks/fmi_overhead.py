@@ -91,8 +91,9 @@ def timing_cost_s(batch: int = 20000, batches: int = 7) -> float:
 def counted_run(scenario: Path, stop_time: float | None, **simulate_options) -> dict:
     """One run (``master.simulate`` with ``simulate_options``) with every FMI call of the time loop
     counted and timed (``stop_time`` None: the scenario's): ``calls`` and ``spent_s`` by function,
-    ``by_component_s`` and ``calls_by_component`` by component, ``loop_s`` the time loop's wall time,
-    ``timing_s`` what the timing added outside the calls (:func:`timing_cost_s` per call)."""
+    ``by_component_s`` and ``calls_by_component`` by component, ``loop_s`` the time loop's wall time
+    (the summary's ``time_loop_s``), ``timing_s`` what the timing added outside the calls
+    (:func:`timing_cost_s` per call)."""
     import master
     from master import fmi2, simulation
 
@@ -100,17 +101,15 @@ def counted_run(scenario: Path, stop_time: float | None, **simulate_options) -> 
     spent: dict[str, float] = {}
     by_component: dict[str, float] = {}
     calls_by_component: dict[str, int] = {}
-    counting, loop_s = [], []
+    counting = []
     original_call, original_loop = fmi2.Slave._call, simulation.iterate_steps
     timed = _timed(original_call, calls, spent, by_component, calls_by_component, counting)
 
     def loop(*args, **kwargs):
         counting.append(True)
-        start = time.perf_counter()
         try:
             return original_loop(*args, **kwargs)
         finally:
-            loop_s.append(time.perf_counter() - start)
             counting.clear()
 
     fmi2.Slave._call, simulation.iterate_steps = timed, loop
@@ -119,7 +118,7 @@ def counted_run(scenario: Path, stop_time: float | None, **simulate_options) -> 
     finally:
         fmi2.Slave._call, simulation.iterate_steps = original_call, original_loop
     return {"summary": summary, "calls": calls, "spent_s": spent, "by_component_s": by_component,
-            "calls_by_component": calls_by_component, "loop_s": loop_s[0],
+            "calls_by_component": calls_by_component, "loop_s": summary.time_loop_s,
             "timing_s": sum(calls.values()) * timing_cost_s()}
 
 
